@@ -25,16 +25,29 @@ and robot config it names). A
 job whose folder holds a successful ``result.json`` with the same hash is not run
 again (status ``cached``); change an input file or a parameter and it reruns.
 
-Results: ``<out>/results.csv`` and ``<out>/results.json``, one row per job in
-manifest order: ``job``, ``kind``, ``status`` (``ran``, ``cached`` or ``failed``),
-``hash`` (first 12 hex digits), ``error``, the sweep values, then the job's
-results (nested keys joined with dots). A failed job does not stop the others
-and is retried next time.
+A cached result is trusted only while the files the job wrote are still there
+with the same content: ``result.json`` lists each output file's SHA-256, and a
+deleted or changed output makes the job run again.
 
-Execution: a local process pool (``workers``, default the CPU count; 1 runs in
-this process), or with ``scheduler`` a Dask distributed cluster (an address
-``tcp://HOST:PORT`` or a ``distributed.Client``). With a remote cluster the
-manifest, its inputs and ``out`` must be on a filesystem the workers share.
+Results: ``<out>/results.csv`` and ``<out>/results.json``, one row per job in
+manifest order: ``job``, ``kind``, ``status`` (``ran``, ``cached``, ``failed`` or
+``cancelled``), ``hash`` (first 12 hex digits), ``error``, the sweep values, then
+the job's results (nested keys joined with dots). A failed job does not stop the
+others and is retried next time. The table is always written, also when the run
+is interrupted (the jobs not finished are ``cancelled``).
+
+Execution: locally every job runs in a child process of its own, ``workers`` at a
+time (default the CPU count), so a job that raises, or that aborts or crashes
+its process, is a ``failed`` row naming the error while the other jobs go on.
+Ctrl-C or SIGTERM stops the running jobs and cancels the queued ones; a child
+never outlives the batch (:mod:`trackkit.procs`). With ``scheduler`` the jobs run
+on a Dask distributed cluster (an address ``tcp://HOST:PORT`` or a
+``distributed.Client``); the manifest, its inputs and ``out`` must then be on a
+filesystem the workers share.
+
+Job names become folder names with only letters, digits and ``_.=-`` (a name
+that would start with a dot, such as ``..``, gets a leading ``_``), so no job
+writes outside ``<out>/jobs``.
 """
 
 from __future__ import annotations
@@ -45,15 +58,16 @@ import json
 import math
 import os
 import re
+import signal
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from trackkit.atomic import write_json
-from trackkit.errors import InputError
+from trackkit.errors import InputError, Interrupted
 
-STATUSES = ("ran", "cached", "failed")
+STATUSES = ("ran", "cached", "failed", "cancelled")
 
 
 # ----------------------------------------------------------------------------- job kinds
@@ -344,6 +358,20 @@ KINDS: dict[str, JobKind] = {
 
 
 # ----------------------------------------------------------------------------- plan
+def safe_folder_name(name: str) -> str:
+    """A job name as a folder name that stays inside its parent.
+
+    Examples
+    --------
+    >>> safe_folder_name("leap[hydro.drag_scale=1.1]")
+    'leap_hydro.drag_scale=1.1_'
+    >>> safe_folder_name(".."), safe_folder_name("a/../../b"), safe_folder_name("")
+    ('_..', 'a_.._.._b', '_')
+    """
+    safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", name)
+    return "_" + safe if not safe or safe.startswith(".") else safe
+
+
 @dataclass(frozen=True)
 class Job:
     """One resolved job: ``params`` hold absolute paths; ``sweep`` the swept values."""
@@ -357,7 +385,7 @@ class Job:
     @property
     def folder(self) -> str:
         """The job's folder name under ``<out>/jobs``."""
-        return re.sub(r"[^A-Za-z0-9_.=-]+", "_", self.name)
+        return safe_folder_name(self.name)
 
 
 @dataclass(frozen=True)
@@ -389,9 +417,16 @@ def _resolve(value: Any, base: Path, origin: str) -> Any:
     if not isinstance(value, str):
         raise InputError(f"{origin}: expected a file path (string), found {value!r}")
     path = Path(value) if Path(value).is_absolute() else base / value
+    if not path.exists() and "+" in value:  # files of one trial joined with '+' (as compare takes them)
+        return "+".join(_resolve(part, base, origin) for part in value.split("+") if part)
     if not path.exists():
         raise InputError(f"{origin}: expected an input file, found nothing at {path}")
     return str(path)
+
+
+def _joined(path: str) -> list[str]:
+    """The files of a ``a+b`` joined side (one path when it names an existing file)."""
+    return [path] if Path(path).exists() or "+" not in path else [p for p in path.split("+") if p]
 
 
 def job_hash(kind: str, params: dict[str, Any], files: tuple[str, ...], reads: list[Path] = ()) -> str:
@@ -409,6 +444,7 @@ def job_hash(kind: str, params: dict[str, Any], files: tuple[str, ...], reads: l
     for name, value in sorted(params.items()):
         if name in files and value is not None:
             paths = value if isinstance(value, list) else [value]
+            paths = [part for p in paths for part in _joined(p)]
             key["params"][name] = [_file_hash(Path(p)) for p in paths]
         else:
             key["params"][name] = value
@@ -528,6 +564,14 @@ def execute_job(job: Job, job_dir: str | Path) -> dict[str, Any]:
     return record
 
 
+def output_hashes(job_dir: Path) -> dict[str, str]:
+    """SHA-256 of every file a job wrote into its folder (``result.json`` aside), by relative path."""
+    if not job_dir.is_dir():
+        return {}
+    files = sorted(p for p in job_dir.rglob("*") if p.is_file() and p.name != "result.json")
+    return {str(p.relative_to(job_dir)): _file_hash(p) for p in files}
+
+
 def _cached(job: Job, job_dir: Path) -> dict[str, Any] | None:
     path = job_dir / "result.json"
     if not path.is_file():
@@ -538,6 +582,9 @@ def _cached(job: Job, job_dir: Path) -> dict[str, Any] | None:
         return None
     if record.get("hash") != job.hash or record.get("status") != "ran":
         return None
+    outputs = record.get("outputs")
+    if not isinstance(outputs, dict) or output_hashes(job_dir) != outputs:
+        return None  # an output was deleted, changed or added by hand: run it again
     return {**record, "status": "cached"}
 
 
@@ -546,8 +593,10 @@ def iter_batch(
 ) -> Iterator[tuple[Job, dict[str, Any]]]:
     """Run the plan's jobs that are not cached; yield ``(job, record)`` as each finishes.
 
-    Cached jobs are yielded first. Each finished job's record is saved as
-    ``<out>/jobs/<job>/result.json`` (the resume cache).
+    Cached jobs are yielded first. Each finished job's record, with the hashes of
+    the files it wrote, is saved as ``<out>/jobs/<job>/result.json`` (the resume
+    cache). On Ctrl-C or SIGTERM the running jobs are stopped and the exception
+    propagates (the records yielded so far are complete).
     """
     jobs_dir = plan.out_dir / "jobs"
     pending: list[Job] = []
@@ -563,7 +612,9 @@ def iter_batch(
 
     def finish(record: dict[str, Any]) -> tuple[Job, dict[str, Any]]:
         job = by_name[record["name"]]
-        write_json(jobs_dir / job.folder / "result.json", record)
+        job_dir = jobs_dir / job.folder
+        record = {**record, "outputs": output_hashes(job_dir)}
+        write_json(job_dir / "result.json", record)
         return job, record
 
     dirs = [str(jobs_dir / j.folder) for j in pending]
@@ -571,16 +622,66 @@ def iter_batch(
         yield from (finish(r) for r in _run_dask(pending, dirs, scheduler))
         return
     n = workers or plan.workers or os.cpu_count() or 1
-    if n == 1 or len(pending) == 1:
-        for job, folder in zip(pending, dirs, strict=True):
-            yield finish(execute_job(job, folder))
-        return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    yield from (finish(r) for r in _run_isolated(pending, dirs, n))
 
-    with ProcessPoolExecutor(max_workers=min(n, len(pending))) as pool:
-        futures = [pool.submit(execute_job, job, folder) for job, folder in zip(pending, dirs, strict=True)]
-        for future in as_completed(futures):
-            yield finish(future.result())
+
+def _job_child(job: Job, folder: str, conn: Any) -> None:
+    """Child process body: run one job and send its record to the parent."""
+    import signal
+
+    from trackkit.procs import die_with_parent
+
+    die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it stops us with SIGTERM
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    conn.send(execute_job(job, folder))
+    conn.close()
+
+
+def _run_isolated(jobs: list[Job], dirs: list[str], workers: int) -> Iterator[dict[str, Any]]:
+    """Run each job in a child process of its own, ``workers`` at a time; yield records as they end.
+
+    A child that dies without a record (an abort, a segfault, os._exit) gives a
+    ``failed`` record saying how it ended. On any exception here (Ctrl-C,
+    SIGTERM) the running children are terminated before it propagates.
+    """
+    import multiprocessing
+    from multiprocessing.connection import wait
+
+    from trackkit.procs import exit_description, stop
+
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    queue = list(zip(jobs, dirs, strict=True))
+    running: dict[Any, tuple[Job, Any]] = {}  # parent end of the pipe -> (job, process)
+    try:
+        while queue or running:
+            while queue and len(running) < max(1, workers):
+                job, folder = queue.pop(0)
+                receiver, sender = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_job_child, args=(job, folder, sender))  # may start a decoder
+                proc.start()
+                sender.close()  # the child holds the only write end: EOF when it dies
+                running[receiver] = (job, proc)
+            for receiver in wait(list(running)):
+                job, proc = running.pop(receiver)
+                try:
+                    record = receiver.recv()
+                except (EOFError, OSError):
+                    record = None
+                receiver.close()
+                proc.join()
+                if record is None:
+                    record = {
+                        "name": job.name, "kind": job.kind, "hash": job.hash, "status": "failed",
+                        "error": f"the job's process died ({exit_description(proc.exitcode)})",
+                        "results": {},
+                    }
+                yield record
+    finally:
+        stop([proc for _, proc in running.values()])
+        for receiver in running:
+            receiver.close()
 
 
 def _run_dask(jobs: list[Job], dirs: list[str], scheduler: Any) -> Iterator[dict[str, Any]]:
@@ -713,10 +814,21 @@ def run_batch(
     """
     plan = plan_batch(manifest, out_dir=out_dir)
     records: dict[str, dict[str, Any]] = {}
-    for job, record in iter_batch(plan, workers=workers, scheduler=scheduler):
-        records[job.name] = record
-        if on_done is not None:
-            on_done(job, record)
+    try:
+        for job, record in iter_batch(plan, workers=workers, scheduler=scheduler):
+            records[job.name] = record
+            if on_done is not None:
+                on_done(job, record)
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep what finished, table included
+        for job in plan.jobs:
+            records.setdefault(job.name, {"status": "cancelled", "error": "interrupted", "results": {}})
+        csv_path, _ = write_table(table_rows(plan, records), plan.out_dir)
+        done = sum(r["status"] != "cancelled" for r in records.values())
+        raise Interrupted(
+            f"{done} of {len(plan.jobs)} jobs finished and kept in {plan.out_dir / 'jobs'}, "
+            f"{len(plan.jobs) - done} cancelled; table written to {csv_path}",
+            signum=getattr(exc, "signum", signal.SIGINT),
+        ) from None
     rows = table_rows(plan, records)
     csv_path, json_path = write_table(rows, plan.out_dir)
     return BatchResult(rows, csv_path, json_path)

@@ -40,3 +40,28 @@ def where(path: str | Path | None, detail: str | None = None) -> str:
     """
     text = str(path) if path is not None else "<input>"
     return f"{text}: {detail}" if detail else text
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by a signal (SIGINT or SIGTERM), with what was finished and kept.
+
+    The CLI prints ``interrupted by SIGNAL: <message>`` as one line on stderr and
+    exits with status 128 + the signal number (130 for SIGINT, 143 for SIGTERM).
+
+    Parameters
+    ----------
+    message : str
+        What was finished and what was kept (one line).
+    signum : int
+        The signal (``signal.SIGINT`` by default).
+
+    Examples
+    --------
+    >>> exc = Interrupted("3 of 10 jobs finished", signum=15)
+    >>> exc.signum, str(exc)
+    (15, '3 of 10 jobs finished')
+    """
+
+    def __init__(self, message: str = "", *, signum: int = 2):
+        super().__init__(" ".join(str(message).split()))
+        self.signum = signum

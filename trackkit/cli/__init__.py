@@ -18,6 +18,7 @@ def build_app() -> typer.Typer:
 
     app = typer.Typer(
         name="trackkit",
+        cls=common.OneLineGroup,
         help="Experiment data and video tracking for the palm-scale swim-and-breach robot.",
         no_args_is_help=True,
         add_completion=False,

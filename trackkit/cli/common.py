@@ -6,6 +6,13 @@
   ``--debug`` for the traceback (exit status 1).
 * ``--json`` prints the machine-readable result to stdout.
 * Progress bars go to stderr, only on a terminal and never with ``--quiet``.
+* Ctrl-C (SIGINT) and SIGTERM end a command with one line saying what was kept,
+  ``interrupted by SIGINT: ...``, and exit status 130 or 143. Outputs are atomic,
+  so every file already written is complete and none is left half-written.
+* A file the command cannot read or write (permissions, a folder where a file
+  is expected, ...) is bad input: one line, exit status 2.
+* Click's own usage errors (an unknown option, a missing argument) are folded to
+  one line too (:class:`OneLineGroup`).
 """
 
 from __future__ import annotations
@@ -13,6 +20,7 @@ from __future__ import annotations
 import functools
 import glob
 import os
+import signal
 import sys
 import traceback
 from collections.abc import Callable, Iterable, Iterator
@@ -22,7 +30,7 @@ from typing import Annotated, Any, TypeVar
 import typer
 
 from trackkit.atomic import to_json
-from trackkit.errors import InputError
+from trackkit.errors import InputError, Interrupted
 
 F = TypeVar("F", bound=Callable[..., Any])
 T = TypeVar("T")
@@ -32,7 +40,11 @@ _STATE = {"debug": False}
 # Reusable option annotations, so every command spells its options the same way.
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
 OutOpt = Annotated[
-    Path | None, typer.Option("--out", help="Write result files (figures, report) to this folder.")
+    Path | None,
+    typer.Option(
+        "--out", help="Write result files (figures, report) to this folder.",
+        callback=lambda v: check_out_dir(v)
+    ),
 ]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")]
 RobotOpt = Annotated[
@@ -56,30 +68,102 @@ def fail(message: str) -> typer.Exit:
     return typer.Exit(code=2)
 
 
+def _raise_interrupted(signum: int, frame: Any) -> None:
+    raise Interrupted(signum=signum)
+
+
+def interrupted_exit(exc: KeyboardInterrupt) -> typer.Exit:
+    """Print the one line for an interrupt and return the exit (128 + the signal number)."""
+    signum = getattr(exc, "signum", signal.SIGINT)
+    kept = str(exc) or "every file already written is complete; nothing half-written was left"
+    typer.echo(f"interrupted by {signal.Signals(signum).name}: {kept}", err=True)
+    return typer.Exit(code=128 + signum)
+
+
 def command(func: F) -> F:
-    """Wrap a command so bad input and internal errors end the way the CLI promises."""
+    """Wrap a command so bad input, interrupts and internal errors end the way the CLI promises."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        previous = signal.getsignal(signal.SIGTERM)
+        try:
+            signal.signal(signal.SIGTERM, _raise_interrupted)  # SIGTERM unwinds like Ctrl-C
+        except ValueError:  # not the main thread (e.g. a test runner's worker): leave it
+            previous = None
         try:
             return func(*args, **kwargs)
-        except (typer.Exit, typer.Abort, KeyboardInterrupt):
+        except (typer.Exit, typer.Abort):
             raise
+        except KeyboardInterrupt as exc:
+            raise interrupted_exit(exc) from None
         except InputError as exc:
             raise fail(str(exc)) from None
-        except Exception as exc:  # internal error: short message, traceback on --debug
-            if _STATE["debug"]:
-                traceback.print_exc()
-            else:
-                first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-                typer.echo(
-                    f"internal error: {type(exc).__name__}: {first} "
-                    "(rerun with 'trackkit --debug ...' for the traceback)",
-                    err=True,
-                )
-            raise typer.Exit(code=1) from None
+        except OSError as exc:
+            if exc.filename is None:
+                raise _internal(exc) from None
+            raise fail(f"{exc.filename}: expected a file or folder this user can use, found: "
+                       f"{exc.strerror or type(exc).__name__}") from None
+        except Exception as exc:
+            raise _internal(exc) from None
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
 
     return wrapper  # type: ignore[return-value]
+
+
+def _internal(exc: BaseException) -> typer.Exit:
+    """Internal error: a short message (the traceback with --debug), exit status 1."""
+    if _STATE["debug"]:
+        traceback.print_exception(exc)
+    else:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        typer.echo(
+            f"internal error: {type(exc).__name__}: {first} "
+            "(rerun with 'trackkit --debug ...' for the traceback)",
+            err=True,
+        )
+    return typer.Exit(code=1)
+
+
+class OneLineGroup(typer.core.TyperGroup):
+    """The app's command group: Click's usage errors become one line on stderr, exit status 2."""
+
+    def main(self, *args: Any, **kwargs: Any) -> Any:
+        try:  # typer >= 0.24 carries its own copy of Click
+            from typer._click import exceptions as click_exc
+        except ImportError:  # pragma: no cover - older typer on the click package
+            from click import exceptions as click_exc
+
+        kwargs["standalone_mode"] = False
+        try:
+            code = super().main(*args, **kwargs)
+        except click_exc.UsageError as exc:
+            name = exc.ctx.command_path if exc.ctx is not None else "trackkit"
+            typer.echo(f"error: {' '.join(exc.format_message().split())} (see '{name} --help')", err=True)
+            sys.exit(2)
+        except click_exc.ClickException as exc:
+            typer.echo(f"error: {' '.join(exc.format_message().split())}", err=True)
+            sys.exit(exc.exit_code)
+        except (click_exc.Abort, typer.Abort):
+            typer.echo("interrupted by SIGINT: nothing was started", err=True)
+            sys.exit(130)
+        except KeyboardInterrupt as exc:  # outside a command (e.g. while parsing)
+            raise SystemExit(interrupted_exit(exc).exit_code) from None
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+def check_out_dir(out: Path | None) -> Path | None:
+    """``--out``: a folder, or a path to create; an existing file is refused before any work starts.
+
+    Examples
+    --------
+    >>> check_out_dir(None) is None
+    True
+    """
+    if out is not None and out.exists() and not out.is_dir():
+        raise typer.BadParameter(f"expected a folder, found a file at {out}", param_hint="--out")
+    return out
 
 
 def print_json(result: Any) -> None:
