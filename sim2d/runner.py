@@ -47,6 +47,7 @@ from trackkit.config import Phase, Protocol, Robot
 from trackkit.control import is_idle
 from trackkit.errors import InputError
 from trackkit.geometry import hull_outline_mm
+from trackkit.ranges import check_run_cost
 from trackkit.trial import Trial, make_trial
 
 TELEMETRY_FIELDS = (
@@ -124,6 +125,13 @@ def _phase_end_time(ph: Phase) -> float | None:
     return ph.planned_duration_s if ph.until is None else ph.timeout_s
 
 
+def _longest_phase_s(phase: Phase, max_duration_s: float) -> float:
+    """The longest a phase can run: its duration, its timeout, its sine cycles, else the run bound."""
+    if phase.sine_cycles and phase.sine_freq_hz > 0:
+        return phase.sine_cycles / phase.sine_freq_hz
+    return phase.duration_s or phase.timeout_s or max_duration_s
+
+
 def simulate(
     protocol: Protocol,
     robot: Robot,
@@ -173,6 +181,8 @@ def simulate(
     n_sub = int(substeps) if substeps is not None else robot.sim.substeps
     if not (loop_dt > 0 and n_sub >= 1):
         raise InputError(f"simulate: expected dt_s > 0 and substeps >= 1, found {loop_dt}, {n_sub}")
+    longest_s = sum(_longest_phase_s(p, max_duration_s) for p in protocol.phase)
+    check_run_cost(1.0 / loop_dt, n_sub, min(longest_s, max_duration_s), origin=protocol.source or "simulate")
     h = loop_dt / n_sub
     init = protocol.initial
     world = World(

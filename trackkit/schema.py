@@ -1,7 +1,8 @@
 """Build typed, frozen dataclasses from parsed TOML, with one-line errors.
 
 Every config file (robot, protocol, session) is validated once, at the edge, by
-:func:`build`: a missing field, a wrong type or an unknown key raises
+:func:`build`: a missing field, a wrong type, an unknown key or a number out of
+its physical range (:mod:`trackkit.ranges`: never NaN or inf) raises
 :class:`~trackkit.errors.InputError` naming the field and the file.
 """
 
@@ -74,7 +75,16 @@ def build(cls: type[T], data: Any, *, origin: str, prefix: str = "") -> T:
     ...
     trackkit.errors.InputError: robot.toml: field 'motor.stall_torque_mNm': expected a number, found 'x' (str)
     """
-    return _convert(cls, data, origin, prefix)
+    return _convert(cls, data, origin, prefix, getattr(cls, "__name__", ""))
+
+
+def _in_range(root: str, name: str, value: Any, origin: str) -> Any:
+    from trackkit.ranges import check_number
+
+    problem = check_number(root, name, value)
+    if problem:
+        raise InputError(f"{origin}: field '{name}': {problem}")
+    return value
 
 
 def _field_name(prefix: str, name: str) -> str:
@@ -107,7 +117,7 @@ def _describe(tp: Any) -> str:
     return str(tp)
 
 
-def _convert(tp: Any, value: Any, origin: str, name: str) -> Any:
+def _convert(tp: Any, value: Any, origin: str, name: str, root: str = "") -> Any:
     org = get_origin(tp)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
@@ -122,7 +132,7 @@ def _convert(tp: Any, value: Any, origin: str, name: str) -> Any:
         for fname, fdef in fields.items():
             full = _field_name(name, fname)
             if fname in value:
-                kwargs[fname] = _convert(hints[fname], value[fname], origin, full)
+                kwargs[fname] = _convert(hints[fname], value[fname], origin, full, root)
             elif fdef.default is dataclasses.MISSING and fdef.default_factory is dataclasses.MISSING:
                 raise InputError(
                     f"{origin}: field '{full}': expected {_describe(hints[fname])}, found it missing"
@@ -143,9 +153,11 @@ def _convert(tp: Any, value: Any, origin: str, name: str) -> Any:
             if arg is type(None):
                 continue
             try:
-                return _convert(arg, value, origin, name)
+                return _convert(arg, value, origin, name, root)
             except InputError as exc:
                 errors.append(exc)
+        if len(errors) == 1:  # ``X | None``: X's own message (e.g. a range) says more
+            raise errors[0]
         raise _fail(origin, name, _describe(tp), value)
     if org is Literal:
         if value not in get_args(tp):
@@ -158,11 +170,11 @@ def _convert(tp: Any, value: Any, origin: str, name: str) -> Any:
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise _fail(origin, name, "an integer", value)
-        return value
+        return _in_range(root, name, value, origin)
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise _fail(origin, name, "a number", value)
-        return float(value)
+        return _in_range(root, name, float(value), origin)
     if tp is str:
         if not isinstance(value, str):
             raise _fail(origin, name, "a string", value)
@@ -174,22 +186,23 @@ def _convert(tp: Any, value: Any, origin: str, name: str) -> Any:
         if not isinstance(value, list | tuple):
             raise _fail(origin, name, "an array", value)
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(args[0], v, origin, f"{name}[{i}]") for i, v in enumerate(value))
+            return tuple(_convert(args[0], v, origin, f"{name}[{i}]", root) for i, v in enumerate(value))
         if len(value) != len(args):
             raise _fail(origin, name, f"an array of {len(args)} values", value)
         return tuple(
-            _convert(a, v, origin, f"{name}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True))
+            _convert(a, v, origin, f"{name}[{i}]", root)
+            for i, (a, v) in enumerate(zip(args, value, strict=True))
         )
     if org is list:
         (arg,) = get_args(tp)
         if not isinstance(value, list):
             raise _fail(origin, name, "an array", value)
-        return [_convert(arg, v, origin, f"{name}[{i}]") for i, v in enumerate(value)]
+        return [_convert(arg, v, origin, f"{name}[{i}]", root) for i, v in enumerate(value)]
     if org is dict:
         _, arg = get_args(tp)
         if not isinstance(value, dict):
             raise _fail(origin, name, "a table", value)
-        return {k: _convert(arg, v, origin, _field_name(name, k)) for k, v in value.items()}
+        return {k: _convert(arg, v, origin, _field_name(name, k), root) for k, v in value.items()}
     raise TypeError(f"schema: unsupported annotation {tp!r} for {name}")
 
 
