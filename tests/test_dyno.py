@@ -227,8 +227,13 @@ def test_calibration_duplicate_reading_rule_on_a_nonlinear_cell():
 
 
 def test_calibration_errors():
-    with pytest.raises(InputError, match="two different masses"):
+    with pytest.raises(InputError, match="at least 3 different masses"):
         fit_calibration([5.0, 5.0], [1.0, 2.0])
+    with pytest.raises(InputError, match="at least 3 different masses"):
+        fit_calibration([1933.98, 1951.98], [370000.0, 370000.0])  # two masses, identical counts
+    rng = np.random.default_rng(0)  # a near-zero slope: 0.01 counts/g on a cell with 30 counts of noise
+    with pytest.raises(InputError, match="noise"):
+        fit_calibration([0.0, 100.0, 200.0], [1000 + 0.01 * m + rng.normal(0, 30, 10) for m in (0, 100, 200)])
     with pytest.raises(InputError, match="one reading"):
         fit_calibration([0.0, 1.0], [1.0])
     with pytest.raises(InputError, match="flat response"):

@@ -16,7 +16,9 @@ Calibration
     exceeds ``3.5 ×`` the robust scale (1.4826 × median |residual|, floored at
     the per-reading repeatability and at 0.1 % of the mass span), or when two masses read the same counts
     within their repeatability although their labels differ by more than it
-    (one label must be wrong: the one farther from the line is flagged). The
+    (one label must be wrong: the one farther from the line is flagged). At
+    least three distinct masses are needed, and the counts must change over the
+    mass span by more than ten times their noise (else the fit is refused). The
     slope is then the least-squares fit of the trusted points; the plain fit
     of every point is reported beside it (``counts_per_gram_all``).
 Glitches
@@ -205,6 +207,29 @@ class Calibration:
         }
 
 
+#: Fewest distinct known masses a calibration accepts.
+MIN_CALIBRATION_MASSES = 3
+
+#: The counts change over the mass span must exceed the noise by this factor.
+MIN_CALIBRATION_SNR = 10.0
+
+
+def _check_slope_significant(
+    slope: float, masses: np.ndarray, raw: np.ndarray, spread: np.ndarray, origin: str
+):
+    """Refuse a slope whose counts change over the mass span is lost in the noise (a flat, dead cell)."""
+    span_counts = abs(slope) * float(np.ptp(masses))
+    resid = raw - np.polyval(np.polyfit(masses, raw, 1), masses)
+    known = spread[np.isfinite(spread)]
+    noise = max(float(np.median(known)) if known.size else 0.0, float(np.sqrt(np.mean(resid**2))), 1.0)
+    if not span_counts > MIN_CALIBRATION_SNR * noise:
+        raise InputError(
+            f"{origin}: expected readings that change with mass by more than {MIN_CALIBRATION_SNR:g}x their "
+            f"noise, found {span_counts:.3g} counts over {np.ptp(masses):g} g against {noise:.3g} counts of "
+            "noise (a flat or disconnected cell?)"
+        )
+
+
 def fit_calibration(
     mass_g: Any,
     readings: Any,
@@ -240,8 +265,11 @@ def fit_calibration(
     columns = [np.atleast_1d(np.asarray(r, dtype=float)) for r in readings]
     if any(len(c) == 0 or not np.all(np.isfinite(c)) for c in columns) or not np.all(np.isfinite(masses)):
         raise InputError(f"{origin}: expected finite masses and readings, found empty or non-finite values")
-    if len(np.unique(masses)) < 2:
-        raise InputError(f"{origin}: expected at least two different masses, found {masses.tolist()}")
+    if len(np.unique(masses)) < MIN_CALIBRATION_MASSES:
+        raise InputError(
+            f"{origin}: expected at least {MIN_CALIBRATION_MASSES} different masses (two cannot show a bad "
+            f"point or a curved cell), found {masses.tolist()}"
+        )
     raw = np.array([float(np.median(c)) for c in columns])
     spread = np.array([float(np.std(c, ddof=1)) if len(c) > 2 else math.nan for c in columns])
     n = len(masses)
@@ -281,6 +309,7 @@ def fit_calibration(
     if len(np.unique(masses[trusted])) < 2:
         raise InputError(f"{origin}: expected at least two trusted calibration masses, found fewer")
     slope, offset = np.polyfit(masses[trusted], raw[trusted], 1)
+    _check_slope_significant(slope, masses[trusted], raw[trusted], spread[trusted], origin)
     slope_all = float(np.polyfit(masses, raw, 1)[0])
     resid_final = (raw - offset - slope * masses) / slope
     points = tuple(
