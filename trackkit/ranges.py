@@ -59,7 +59,7 @@ def _nonneg(hi: float, unit: str, what: str) -> Range:
 
 _PCT = Range(0.0, 100.0, "%", "a duty percentage")
 _GAIN = Range(0.0, 1e4, "", "a controller gain")
-_SCALE = _pos(100.0, "", "a scale factor")
+_SCALE = _nonneg(100.0, "", "a scale factor")
 
 #: Which config a table applies to is the first key: the dataclass built at the top.
 RANGES: dict[str, dict[str, Range]] = {

@@ -212,6 +212,36 @@ def expand_inputs(patterns: list[str], *, what: str = "input file") -> list[Path
     return paths
 
 
+def unique_labels(paths: list[Path]) -> list[str]:
+    """One file-name-safe label per input, never the same twice, for output folders and figure names.
+
+    The file's stem where stems differ; else its path below the inputs' common
+    folder (parts joined with ``_``); a number is added if even that repeats.
+
+    Examples
+    --------
+    >>> unique_labels([Path("a/clip.mp4"), Path("b/clip.mp4"), Path("b/other.mp4")])
+    ['a_clip', 'b_clip', 'other']
+    >>> unique_labels([Path("x.csv"), Path("x.csv")])
+    ['x', 'x-2']
+    """
+    stems = [p.stem for p in paths]
+    resolved = [p.resolve() for p in paths]
+    root = Path(os.path.commonpath([str(r.parent) for r in resolved])) if resolved else Path()
+    labels = []
+    for stem, full in zip(stems, resolved, strict=True):
+        if stems.count(stem) == 1:
+            labels.append(stem)
+        else:
+            labels.append("_".join(full.relative_to(root).with_suffix("").parts))
+    seen: dict[str, int] = {}
+    out = []
+    for label in labels:
+        seen[label] = seen.get(label, 0) + 1
+        out.append(label if seen[label] == 1 else f"{label}-{seen[label]}")
+    return out
+
+
 def parse_sets(values: list[str] | None) -> dict[str, Any]:
     """Parse ``KEY=VALUE`` options; values are TOML literals or plain strings.
 

@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 
-from trackkit.cli.common import expand_inputs, print_json
+from trackkit.cli.common import expand_inputs, print_json, unique_labels
 
 ProtocolOpt = Annotated[
     str | None,
@@ -46,12 +46,12 @@ def emit(kind: str, trials, results: list[dict[str, Any]], names: list[str], *, 
         item.setdefault("quality", tr.meta.extra.get("quality", {}))
         plain.append(item)
         full.append({**item, "trace": r["trace"]} if "trace" in r else item)
-    stems = [Path(n).stem for n in names]
+    stems = unique_labels([Path(n) for n in names])  # a/x.csv and b/x.csv get different figures
     files = write_report(kind, out, trials, full, stems) if out is not None else []
     if json:
         print_json(plain if len(plain) > 1 else plain[0])
     else:
-        typer.echo(console_table(kind, plain, [Path(n).stem for n in names]))
+        typer.echo(console_table(kind, plain, stems))
         for tr, n in zip(trials, names, strict=True):
             typer.echo(f"{n}: {quality_note(tr.meta.extra.get('quality', {}))}")
     for f in files:

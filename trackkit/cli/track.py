@@ -16,6 +16,7 @@ from trackkit.cli.common import (
     expand_inputs,
     print_json,
     progress,
+    unique_labels,
 )
 from trackkit.errors import InputError
 
@@ -107,8 +108,8 @@ def track(
         opts = TrackOptions(**{**options.__dict__})
         results.append(track_video(path, opts, robot_cfg))
     if out is not None:
-        for path, result in zip(paths, results, strict=True):
-            folder = out if len(paths) == 1 else out / path.stem
+        for label, result in zip(unique_labels(paths), results, strict=True):
+            folder = out if len(paths) == 1 else out / label  # a/clip.mp4 and b/clip.mp4 never collide
             write_outputs(result, folder, robot=robot_cfg, overlay=overlay, rrd=rrd)
         if len(paths) > 1:
             import pandas as pd

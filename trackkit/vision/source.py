@@ -25,6 +25,7 @@ container's.
 from __future__ import annotations
 
 import multiprocessing as mp
+import signal
 import time
 from collections.abc import Iterator
 from multiprocessing import shared_memory
@@ -34,6 +35,7 @@ import cv2
 import numpy as np
 
 from trackkit.errors import InputError
+from trackkit.procs import die_with_parent
 
 
 class VideoSource:
@@ -252,7 +254,14 @@ class _Ring:
 def _decode_into_ring(
     path: str, luma: bool, start: int, end: int | None, ring_name: str, n_slots: int, shape: tuple[int, int]
 ) -> None:
-    """Decoder process: grey frames of ``path`` into the ring, then mark it finished."""
+    """Decoder process: grey frames of ``path`` into the ring, then mark it finished.
+
+    It dies with its parent (SIGKILL, Ctrl-C, SIGTERM: no orphan left polling the
+    ring) and leaves Ctrl-C to the parent, which stops it and unlinks the ring.
+    """
+    die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     ring = _Ring(n_slots, shape, name=ring_name)
     cap = _open(Path(path), luma=luma)
     prev: np.ndarray | None = None
