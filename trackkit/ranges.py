@@ -98,7 +98,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "controller.bias_rate_per_s": _nonneg(100.0, "1/s", "a rate"),
         "controller.tilt_gate_recovery_s": _nonneg(1000.0, "s", "a duration"),
         "hydro.rho_water_kg_m3": _pos(20000.0, "kg/m^3", "a density"),
-        "hydro.rho_air_kg_m3": _pos(100.0, "kg/m^3", "a density"),
+        "hydro.rho_air_kg_m3": _nonneg(100.0, "kg/m^3", "a density"),  # 0: a vacuum (tests)
         "hydro.frontal_area_mm2": _pos(1e7, "mm^2", "an area"),
         "hydro.cd_aoa_deg[]": _nonneg(90.0, "deg", "an angle"),
         "hydro.cd[]": _nonneg(10.0, "", "a drag coefficient"),
