@@ -104,3 +104,34 @@ def test_track_interrupted_leaves_nothing_behind(long_video, tmp_path, sig):
     assert not [k for k in kids if _alive(k)], "a child process outlived the command"
     assert not _shm() - before, "a shared-memory segment was left in /dev/shm"
     assert not out.exists() or not list(out.rglob("*.tmp*")), "a half-written output was left"
+
+
+def test_a_signal_inside_a_pymunk_callback_stops_the_run():
+    import os
+
+    import pymunk
+
+    from trackkit.errors import Interrupted
+    from trackkit.procs import DeferredSignals
+
+    space = pymunk.Space()
+    body = pymunk.Body(1.0, 1.0)
+    space.add(body, pymunk.Circle(body, 1.0))
+    calls = []
+
+    def velocity(b, gravity, damping, dt):
+        calls.append(dt)
+        if len(calls) == 3:
+            os.kill(os.getpid(), signal.SIGINT)  # arrives inside the C callback
+        pymunk.Body.update_velocity(b, gravity, damping, dt)
+
+    body.velocity_func = velocity
+    steps = 0
+    with pytest.raises(Interrupted) as info:
+        with DeferredSignals("the simulation was stopped") as signals:
+            for steps in range(1, 100):
+                space.step(0.01)
+                signals.check(f"at step {steps}")
+    assert steps == 3 and info.value.signum == signal.SIGINT
+    assert "at step 3" in str(info.value)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -70,3 +70,55 @@ def exit_description(exitcode: int | None) -> str:
         except ValueError:
             return f"killed by signal {-exitcode}"
     return f"exit status {exitcode}"
+
+
+class DeferredSignals:
+    """Hold SIGINT and SIGTERM until a safe point, where they raise :class:`~trackkit.errors.Interrupted`.
+
+    An exception raised inside a C callback (pymunk's velocity and collision
+    functions) is printed as "Exception ignored" and lost, so a Ctrl-C there
+    would let the run go on. Inside this context the signals only record
+    themselves; :meth:`check`, called where an exception can propagate (e.g.
+    once per controller tick), raises. On leaving the context the previous
+    handlers come back, and a signal not yet raised is raised then.
+
+    Examples
+    --------
+    >>> with DeferredSignals() as signals:
+    ...     signals.check()  # nothing pending
+    """
+
+    _SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self, what: str = "the run was stopped") -> None:
+        self.what = what
+        self.pending: int | None = None
+        self._previous: dict[int, object] = {}
+
+    def _record(self, signum: int, frame: object) -> None:
+        self.pending = signum
+
+    def __enter__(self) -> DeferredSignals:
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for sig in self._SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._record)
+        return self
+
+    def check(self, detail: str = "") -> None:
+        """Raise :class:`~trackkit.errors.Interrupted` if a signal came since the last check."""
+        if self.pending is not None:
+            from trackkit.errors import Interrupted
+
+            signum, self.pending = self.pending, None
+            raise Interrupted(
+                f"{self.what}{' ' + detail if detail else ''}; nothing was written", signum=signum
+            )
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)  # type: ignore[arg-type]
+        self._previous.clear()
+        if exc[0] is None:
+            self.check()
