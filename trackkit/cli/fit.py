@@ -35,7 +35,7 @@ def fit(
     ] = None,
     seed: Annotated[
         int | None,
-        typer.Option("--seed", help="Simulator seed (default: a simulated trial's own, else 0)."),
+        typer.Option("--seed", min=0, help="Simulator seed (default: a simulated trial's own, else 0)."),
     ] = None,
     start: Annotated[
         str,

@@ -40,7 +40,7 @@ def sim(
             help="KEY=VALUE; phase./initial./protocol. keys go to the protocol, others to the robot.",
         ),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="IMU noise/bias seed.")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="IMU noise/bias seed (>= 0).")] = 0,
     sweep: Annotated[
         str | None, typer.Option("--sweep", help="KEY=START:STOP:STEP: one run per value, in parallel.")
     ] = None,
