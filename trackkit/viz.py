@@ -25,6 +25,7 @@ def write_rrd(result, video: str | Path, path: str | Path, *, robot=None) -> Pat
     import rerun as rr
 
     from trackkit.vision.silhouette import silhouette_mm
+    from trackkit.vision.source import opencv_path
 
     d = result.trial.data
     t = d["t_s"].to_numpy(float)
@@ -39,7 +40,7 @@ def write_rrd(result, video: str | Path, path: str | Path, *, robot=None) -> Pat
     with atomic_path(path) as tmp:
         rec = rr.RecordingStream(application_id="trackkit_track")
         rec.save(str(tmp))
-        cap = cv2.VideoCapture(str(video))
+        cap = cv2.VideoCapture(str(opencv_path(video)))
         k = 0
         try:
             while True:

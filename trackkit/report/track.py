@@ -113,6 +113,7 @@ def write_overlay(result, video: str | Path, path: str | Path, robot=None) -> Pa
 
     from trackkit.vision.render import FOURCC
     from trackkit.vision.silhouette import silhouette_mm
+    from trackkit.vision.source import opencv_path
 
     path = Path(path)
     code = FOURCC.get(path.suffix.lower(), "mp4v")
@@ -123,7 +124,7 @@ def write_overlay(result, video: str | Path, path: str | Path, robot=None) -> Pa
         else []
     )
     scale = result.info["px_per_mm"]
-    cap = cv2.VideoCapture(str(video))
+    cap = cv2.VideoCapture(str(opencv_path(video)))
     fps = result.info["fps"]
     trail: list[tuple[int, int]] = []
     with atomic_path(path) as tmp:

@@ -24,8 +24,12 @@ container's.
 
 from __future__ import annotations
 
+import atexit
 import multiprocessing as mp
+import os
+import shutil
 import signal
+import tempfile
 import time
 from collections.abc import Iterator
 from multiprocessing import shared_memory
@@ -64,16 +68,25 @@ class VideoSource:
         self.path = Path(path)
         if not self.path.is_file():
             raise InputError(f"{self.path}: expected a readable video file, found nothing there")
-        cap = cv2.VideoCapture(str(self.path))
+        if not os.access(self.path, os.R_OK):
+            raise InputError(f"{self.path}: expected a readable video file, found no read permission")
+        self.cv_path = opencv_path(self.path)
+        cap = cv2.VideoCapture(str(self.cv_path))
         ok, first = cap.read() if cap.isOpened() else (False, None)
         if not ok or first is None:
             cap.release()
             raise InputError(f"{self.path}: expected a video OpenCV can decode, found no readable frame")
+        if first.dtype != np.uint8 or first.ndim not in (2, 3):
+            cap.release()
+            raise InputError(
+                f"{self.path}: expected 8-bit grey or colour frames, found {first.dtype} frames of shape "
+                f"{first.shape} (convert the video to 8 bits)"
+            )
         self.width, self.height = int(first.shape[1]), int(first.shape[0])
         self.container_fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.container_frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
         cap.release()
-        self.luma = _probe_luma(self.path, first)
+        self.luma = _probe_luma(self.cv_path, first)
         if fps is not None and not fps > 0:
             raise InputError(f"--fps: expected a positive frame rate, found {fps}")
         if fps is None and not self.container_fps > 0:
@@ -103,7 +116,7 @@ class VideoSource:
         ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
         proc = ctx.Process(
             target=_decode_into_ring,
-            args=(str(self.path), self.luma, self.start, self.end, ring.name, queue_size, ring.shape),
+            args=(str(self.cv_path), self.luma, self.start, self.end, ring.name, queue_size, ring.shape),
             daemon=True,
         )
         proc.start()
@@ -149,6 +162,39 @@ class VideoSource:
         return (idx - self.start) / self.fps, f"frame index / {self.fps:g} fps ({self.fps_from})"
 
 
+_LINKS: dict[str, Path] = {}
+
+
+def opencv_path(path: str | Path) -> Path:
+    """A path OpenCV can open for ``path``: itself, or for a name that is not UTF-8 an ASCII symlink to it.
+
+    OpenCV takes file names as UTF-8 C strings; a name that is not valid UTF-8
+    (Python holds its bytes as surrogate escapes) crashes its FFmpeg backend. Such
+    a file is opened through a link in a private temporary folder, removed when
+    the process exits.
+
+    Examples
+    --------
+    >>> opencv_path("clip.mp4")
+    PosixPath('clip.mp4')
+    """
+    path = Path(path)
+    try:
+        str(path).encode("utf-8")
+        return path
+    except UnicodeEncodeError:
+        pass
+    key = os.fsencode(path.resolve()).hex()
+    if key not in _LINKS:
+        folder = Path(tempfile.mkdtemp(prefix="trackkit-"))
+        atexit.register(shutil.rmtree, folder, ignore_errors=True)
+        suffix = "".join(c for c in path.suffix if c.isascii() and (c.isalnum() or c == "."))
+        link = folder / f"video{suffix}"
+        link.symlink_to(path.resolve())
+        _LINKS[key] = link
+    return _LINKS[key]
+
+
 #: Video-range luma (16..235) to full range (0..255), rounded.
 _VIDEO_TO_FULL = np.clip(np.round((np.arange(256) - 16.0) * 255.0 / 219.0), 0, 255).astype(np.uint8)
 
@@ -177,8 +223,15 @@ def _probe_luma(path: Path, first_bgr: np.ndarray) -> bool:
         ok, raw = cap.read() if cap.isOpened() else (False, None)
     finally:
         cap.release()
-    if not ok or raw is None or raw.ndim != 2 or raw.shape[1] != w or raw.shape[0] < h:
-        return False
+    if (
+        not ok
+        or raw is None
+        or raw.ndim != 2
+        or raw.dtype != np.uint8
+        or raw.shape[1] != w
+        or raw.shape[0] < h
+    ):
+        return False  # e.g. 16-bit grey: the converted 8-bit BGR path reads it
     gray = cv2.cvtColor(first_bgr, cv2.COLOR_BGR2GRAY)
     diff = cv2.absdiff(cv2.LUT(np.ascontiguousarray(raw[:h]), _VIDEO_TO_FULL), gray)
     return float(np.percentile(diff, 99.9)) <= 3.0
