@@ -13,12 +13,12 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from trackkit.config import Protocol, Robot, load_protocol, load_robot
 from trackkit.errors import InputError
+from trackkit.procs import run_isolated
 
 PROTOCOL_HEADS = ("phase", "initial", "protocol")
 
@@ -135,8 +135,12 @@ def run_sweep(
 ) -> list[dict[str, Any]]:
     """Simulate one run per value of ``key``, in ``jobs`` processes (default: the CPU count).
 
-    Rows come back in the order of ``values``. The configs are validated once in
-    this process first, so a bad key fails before any worker starts.
+    Rows come back in the order of ``values``, each with ``status`` (``ok`` or
+    ``failed``) and ``error``: a value whose run fails (an input error, a diverged
+    simulation, a crashed process) is a ``failed`` row naming the error while the
+    other values complete. Each run has a process of its own
+    (:func:`trackkit.procs.run_isolated`). The configs are validated once in this
+    process first, so a bad key fails before any worker starts.
 
     Examples
     --------
@@ -148,16 +152,13 @@ def run_sweep(
     base = {"protocol": str(protocol), "case": case, "robot": robot_path, "sets": sets or {}, "seed": seed}
     batch = [{**base, "key": key, "value": v} for v in values]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(batch)))
-    rows: list[dict[str, Any]] = []
-    if jobs == 1:
-        for job in batch:
-            rows.append(run_one(job))
-            if on_done:
-                on_done()
-        return rows
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for row in pool.map(run_one, batch, chunksize=max(1, len(batch) // (jobs * 8))):
-            rows.append(row)
-            if on_done:
-                on_done()
-    return rows
+    rows: list[dict[str, Any] | None] = [None] * len(batch)
+    for index, ok, value in run_isolated(run_one, batch, jobs):
+        if ok:
+            rows[index] = {**value, "status": "ok", "error": None}
+        else:
+            how = f"the run's process died ({value[1]})" if value[0] == "died" else value[1]
+            rows[index] = {key: batch[index]["value"], "status": "failed", "error": how}
+        if on_done:
+            on_done()
+    return [r for r in rows if r is not None]

@@ -179,3 +179,12 @@ def test_sigkill_of_the_batch_kills_its_jobs(tmp_path):
     while time.monotonic() < deadline and any(_alive(p) for p in pids):
         time.sleep(0.05)
     assert not [p for p in pids if _alive(p)]
+
+
+def test_a_sweep_value_that_fails_is_a_failed_row_naming_it():
+    from sim2d.sweep import run_sweep
+
+    rows = run_sweep("water_exit", "phase.BURST.base_duty_pct", [100.0, 130.0], jobs=2)
+    assert [r["status"] for r in rows] == ["ok", "failed"]
+    assert rows[1]["phase.BURST.base_duty_pct"] == 130.0 and "[0, 100] %" in rows[1]["error"]
+    assert rows[0]["leap_height_bl"] > 0

@@ -625,63 +625,34 @@ def iter_batch(
     yield from (finish(r) for r in _run_isolated(pending, dirs, n))
 
 
-def _job_child(job: Job, folder: str, conn: Any) -> None:
-    """Child process body: run one job and send its record to the parent."""
-    import signal
-
-    from trackkit.procs import die_with_parent
-
-    die_with_parent()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it stops us with SIGTERM
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    conn.send(execute_job(job, folder))
-    conn.close()
+def _execute(item: tuple[Job, str]) -> dict[str, Any]:
+    return execute_job(*item)
 
 
 def _run_isolated(jobs: list[Job], dirs: list[str], workers: int) -> Iterator[dict[str, Any]]:
-    """Run each job in a child process of its own, ``workers`` at a time; yield records as they end.
+    """Run each job in a child process of its own (:func:`trackkit.procs.run_isolated`); yield records.
 
-    A child that dies without a record (an abort, a segfault, os._exit) gives a
-    ``failed`` record saying how it ended. On any exception here (Ctrl-C,
-    SIGTERM) the running children are terminated before it propagates.
+    A job whose process dies without a record (an abort, a segfault) gives a
+    ``failed`` record saying how it ended.
     """
-    import multiprocessing
-    from multiprocessing.connection import wait
+    from trackkit.procs import run_isolated
 
-    from trackkit.procs import exit_description, stop
-
-    methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    queue = list(zip(jobs, dirs, strict=True))
-    running: dict[Any, tuple[Job, Any]] = {}  # parent end of the pipe -> (job, process)
-    try:
-        while queue or running:
-            while queue and len(running) < max(1, workers):
-                job, folder = queue.pop(0)
-                receiver, sender = ctx.Pipe(duplex=False)
-                proc = ctx.Process(target=_job_child, args=(job, folder, sender))  # may start a decoder
-                proc.start()
-                sender.close()  # the child holds the only write end: EOF when it dies
-                running[receiver] = (job, proc)
-            for receiver in wait(list(running)):
-                job, proc = running.pop(receiver)
-                try:
-                    record = receiver.recv()
-                except (EOFError, OSError):
-                    record = None
-                receiver.close()
-                proc.join()
-                if record is None:
-                    record = {
-                        "name": job.name, "kind": job.kind, "hash": job.hash, "status": "failed",
-                        "error": f"the job's process died ({exit_description(proc.exitcode)})",
-                        "results": {},
-                    }
-                yield record
-    finally:
-        stop([proc for _, proc in running.values()])
-        for receiver in running:
-            receiver.close()
+    for index, ok, value in run_isolated(_execute, list(zip(jobs, dirs, strict=True)), workers):
+        if ok:
+            yield value
+        else:
+            job = jobs[index]
+            error = (
+                f"the job's process died ({value[1]})" if value[0] == "died" else f"{value[0]}: {value[1]}"
+            )
+            yield {
+                "name": job.name,
+                "kind": job.kind,
+                "hash": job.hash,
+                "status": "failed",
+                "error": error,
+                "results": {},
+            }
 
 
 def _run_dask(jobs: list[Job], dirs: list[str], scheduler: Any) -> Iterator[dict[str, Any]]:

@@ -4,7 +4,8 @@ A job or a decoder running in a child process must end with its parent: on
 Ctrl-C and SIGTERM the parent terminates it (:func:`stop`), and if the parent
 itself is killed outright (SIGKILL, an abort) the kernel sends the child SIGKILL
 (:func:`die_with_parent`, Linux ``prctl(PR_SET_PDEATHSIG)``), so no orphan is left
-busy in the background.
+busy in the background. :func:`run_isolated` runs many calls that way, each in a
+process of its own, so one that crashes its process fails alone.
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ import ctypes
 import os
 import signal
 import sys
+from collections.abc import Callable, Iterator, Sequence
 from multiprocessing.process import BaseProcess
+from typing import Any
 
 _PR_SET_PDEATHSIG = 1
 
@@ -122,3 +125,66 @@ class DeferredSignals:
         self._previous.clear()
         if exc[0] is None:
             self.check()
+
+
+def _isolated_child(func: Callable[[Any], Any], arg: Any, conn: Any) -> None:
+    die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it stops us with SIGTERM
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        conn.send((True, func(arg)))
+    except Exception as exc:  # sent back as the call's failure
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        conn.send((False, (type(exc).__name__, first)))
+    conn.close()
+
+
+def run_isolated(
+    func: Callable[[Any], Any], args: Sequence[Any], workers: int
+) -> Iterator[tuple[int, bool, Any]]:
+    """Call ``func(arg)`` for each arg, each in a child process of its own, ``workers`` at a time.
+
+    Yields ``(index, ok, value)`` as calls end, in the order they end: ``value`` is
+    the return value when ``ok``, else ``(exception type name, first line)`` for a
+    call that raised, or ``("died", how)`` for one whose process ended without an
+    answer (an abort, a segfault, ``os._exit``). ``func`` and its results must
+    pickle; ``func`` must be importable (a module-level function). On any
+    exception in the caller (Ctrl-C, SIGTERM) the running children are
+    terminated before it propagates.
+
+    Examples
+    --------
+    >>> sorted(run_isolated(abs, [-2, 3], workers=2))
+    [(0, True, 2), (1, True, 3)]
+    """
+    import multiprocessing
+    from multiprocessing.connection import wait
+
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    queue = list(enumerate(args))
+    running: dict[Any, tuple[int, BaseProcess]] = {}  # parent end of the pipe -> (index, process)
+    try:
+        while queue or running:
+            while queue and len(running) < max(1, workers):
+                index, arg = queue.pop(0)
+                receiver, sender = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_isolated_child, args=(func, arg, sender))  # may start children
+                proc.start()
+                sender.close()  # the child holds the only write end: EOF when it dies
+                running[receiver] = (index, proc)
+            for receiver in wait(list(running)):
+                index, proc = running.pop(receiver)
+                try:
+                    ok, value = receiver.recv()
+                except (EOFError, OSError):
+                    ok, value = False, ("died", exit_description(None))
+                receiver.close()
+                proc.join()
+                if not ok and value[0] == "died":
+                    value = ("died", exit_description(proc.exitcode))
+                yield index, ok, value
+    finally:
+        stop([proc for _, proc in running.values()])
+        for receiver in running:
+            receiver.close()

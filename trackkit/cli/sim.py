@@ -131,9 +131,18 @@ def _sweep(protocol, case, robot, sets, seed, spec, jobs, out, json, quiet) -> N
         write_json(Path(out) / "sweep.json", doc)
     if json:
         print_json(doc)
-        return
-    cols = (key,) + ROW_KEYS
-    typer.echo(text_table([{c: _fmt(r.get(c)) for c in cols} for r in rows]))
+    else:
+        cols = (key,) + ROW_KEYS + ("status",)
+        typer.echo(text_table([{c: _fmt(r.get(c)) for c in cols} for r in rows]))
+    failed = [r for r in rows if r.get("status") == "failed"]
+    if failed:
+        first = failed[0]
+        typer.echo(
+            f"error: {len(failed)} of {len(rows)} sweep values failed ({key} = "
+            f"{', '.join(_fmt(r[key]) for r in failed)}); the first: {first['error']}",
+            err=True,
+        )
+        raise typer.Exit(code=1)
 
 
 def _paper(robot, sets, seed, out, json, quiet) -> None:
