@@ -26,8 +26,9 @@ Its ``meta.extra["quality"]`` reports, never hides (:func:`log_quality`):
 median interval and rate, dropped packets (gaps longer than 2.5× the median
 interval, with an estimate of the missing samples), saturated accelerometer /
 gyro samples (a raw count at the int16 rails), and the phases in order.
-Missing columns, non-numeric values and non-monotonic time are
-:class:`~trackkit.errors.InputError`.
+Missing columns, non-numeric or non-finite values, values outside what the
+firmware can log (:data:`FIELD_RANGES`: int16 counts, duties in 0–100 %, angles
+within ±360°) and non-monotonic time are :class:`~trackkit.errors.InputError`.
 
 :func:`write_telemetry` writes the exact 14-field format (integers for ``t_ms``
 and counts, ``%.2f`` duties, ``%.4f`` angles and ``u``), atomically; the
@@ -87,6 +88,17 @@ TRIAL_NAMES = {
     "pitch_est": "pitch_est_deg",
     "pitch_ref": "pitch_ref_deg",
     "u": "u",
+}
+#: The values a log field can hold (the firmware's types and units); anything else is not this log.
+FIELD_RANGES: dict[str, tuple[float, float, str]] = {
+    "t_ms": (0.0, 1e12, "ms"),
+    **{name: (-32768.0, 32767.0, "int16 counts") for name in ("ax", "ay", "az", "gx", "gy", "gz")},
+    "pwm_top": (0.0, 100.0, "% duty"),
+    "pwm_bot": (0.0, 100.0, "% duty"),
+    "pwm_rud": (-100.0, 100.0, "% signed duty"),
+    "pitch_est": (-360.0, 360.0, "deg"),
+    "pitch_ref": (-360.0, 360.0, "deg"),
+    "u": (-1e6, 1e6, "controller output"),
 }
 #: A gap longer than this many median intervals counts as dropped packets.
 DROP_FACTOR = 2.5
@@ -241,7 +253,8 @@ def write_telemetry(frame: pd.DataFrame | Trial, path: str | Path) -> Path:
     check_time(t_ms.astype(float), origin, column="t_ms")
     cols: dict[str, Any] = {"t_ms": t_ms}
     for name in RAW_FIELDS:
-        cols[name] = np.clip(np.round(_numbers(data[name], name, origin)), INT16_MIN, INT16_MAX).astype(int)
+        counts = _numbers(data[name], name, origin, ranged=False)  # saturated here, as the sensor does
+        cols[name] = np.clip(np.round(counts), INT16_MIN, INT16_MAX).astype(int)
     for name in ("pwm_top", "pwm_bot", "pwm_rud", "pitch_est", "pitch_ref", "u"):
         cols[name] = _numbers(data[name], name, origin)
     phase = data["phase"].fillna("").astype(str).to_numpy()
@@ -261,13 +274,21 @@ def write_telemetry(frame: pd.DataFrame | Trial, path: str | Path) -> Path:
     return Path(path)
 
 
-def _numbers(values: pd.Series, name: str, origin: str) -> np.ndarray:
+def _numbers(values: pd.Series, name: str, origin: str, *, ranged: bool = True) -> np.ndarray:
     converted = pd.to_numeric(values, errors="coerce").to_numpy(dtype=float)
     bad = ~np.isfinite(converted)
     if bad.any():
         row = int(np.argmax(bad))
         raise InputError(
             f"{origin}: expected finite numbers in column {name!r}, "
+            f"found {values.iloc[row]!r} at row {row + 1}"
+        )
+    lo, hi, unit = FIELD_RANGES.get(name, (-np.inf, np.inf, "")) if ranged else (-np.inf, np.inf, "")
+    out = (converted < lo) | (converted > hi)
+    if out.any():
+        row = int(np.argmax(out))
+        raise InputError(
+            f"{origin}: expected values in [{lo:g}, {hi:g}] ({unit}) in column {name!r}, "
             f"found {values.iloc[row]!r} at row {row + 1}"
         )
     return converted
