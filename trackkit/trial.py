@@ -223,6 +223,7 @@ def make_trial(
     *,
     origin: str = "<trial>",
     meta: TrialMeta | None = None,
+    copy: bool = True,
     **meta_fields: Any,
 ) -> Trial:
     """Validate a DataFrame against the column contract and wrap it as a trial.
@@ -235,11 +236,14 @@ def make_trial(
         Where the data came from, used in error messages.
     meta : TrialMeta, optional
         Metadata; or give its fields as keywords (``source="video"``, ...).
+    copy : bool
+        Copy the DataFrame (default), so the caller's is never mutated; a reader
+        that built the frame itself passes False to hand it over without a copy.
 
     Returns
     -------
     Trial
-        The validated trial (the DataFrame is copied, never mutated).
+        The validated trial.
 
     Raises
     ------
@@ -258,7 +262,7 @@ def make_trial(
     elif meta_fields:
         meta = dataclasses.replace(meta, **meta_fields)
     meta.validate(origin)
-    frame = data.copy()
+    frame = data.copy() if copy else data
     for name in frame.columns:
         if not isinstance(name, str) or not _NAME.match(name):
             raise InputError(
@@ -269,7 +273,7 @@ def make_trial(
     if len(frame) == 0:
         raise InputError(f"{origin}: expected at least one sample, found an empty table")
     for name in frame.columns:
-        if name in COLUMNS and name not in TEXT_COLUMNS:
+        if name in COLUMNS and name not in TEXT_COLUMNS and not pd.api.types.is_float_dtype(frame[name]):
             frame[name] = _numeric(frame[name], name, origin)
     check_time(frame["t_s"].to_numpy(dtype=float), origin, column="t_s")
     return Trial(frame.reset_index(drop=True), meta)

@@ -128,10 +128,65 @@ def read_telemetry(path: str | Path, robot: Robot | None = None) -> Trial:
     path = Path(path)
     origin = str(path)
     robot = robot if robot is not None else load_robot()
-    raw = read_csv(path, dtype={"phase": str})
+    streamed = _stream_fields(path)
+    if streamed is not None:
+        num, counts, phase = streamed
+        for name, values in num.items():
+            _check_numbers(values, name, origin)
+        for i, name in enumerate(RAW_FIELDS):
+            _check_numbers(counts[:, i], name, origin)
+        return _build_trial(num, counts, phase, robot, origin)
+    raw = read_csv(path, dtype={"phase": str})  # not a plain log: the slow path finds the bad row
     raw.columns = [str(c).strip() for c in raw.columns]
     require_columns(raw, FIELDS, origin)
     return telemetry_trial(raw, robot, origin=origin)
+
+
+#: Rows per chunk of the streaming reader.
+CHUNK_ROWS = 1 << 15
+
+
+def _stream_fields(path: Path) -> tuple[dict[str, np.ndarray], np.ndarray, pd.Categorical] | None:
+    """Read a plain log in chunks into preallocated arrays (memory ~ the output, not the file's text).
+
+    Returns ``(numeric fields, (n, 6) raw counts, phases)``, or None when the file
+    is not a plain log (a missing column, text in a numeric column, an odd
+    layout): the caller then reads it the slow way, which names the problem.
+    """
+    try:
+        header = pd.read_csv(path, nrows=0)
+        names = {str(c).strip(): c for c in header.columns}
+        if not set(FIELDS) <= set(names):
+            return None
+        with open(path, "rb") as handle:
+            lines = sum(block.count(b"\n") for block in iter(lambda: handle.read(1 << 22), b""))
+        dtype = {names[f]: (str if f == "phase" else np.float64) for f in FIELDS}
+        reader = pd.read_csv(path, usecols=[names[f] for f in FIELDS], dtype=dtype, chunksize=CHUNK_ROWS)
+        cap = lines + 1
+        other = [f for f in FIELDS if f != "phase" and f not in RAW_FIELDS]
+        num = {f: np.empty(cap) for f in other}
+        counts = np.empty((cap, len(RAW_FIELDS)))
+        codes = np.empty(cap, np.int32)
+        categories: dict[str, int] = {}
+        n = 0
+        for chunk in reader:
+            k = len(chunk)
+            for f in other:
+                num[f][n : n + k] = chunk[names[f]].to_numpy()
+            for i, f in enumerate(RAW_FIELDS):
+                counts[n : n + k, i] = chunk[names[f]].to_numpy()
+            phases = chunk[names["phase"]].fillna("").str.strip()
+            uniq, inverse = np.unique(phases.to_numpy(dtype=str), return_inverse=True)
+            lookup = np.array([categories.setdefault(str(u), len(categories)) for u in uniq], np.int32)
+            codes[n : n + k] = lookup[inverse]
+            n += k
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError):
+        return None
+    if n == 0:
+        return None
+    num = {f: v[:n] for f, v in num.items()}
+    phase = pd.Categorical.from_codes(codes[:n], categories=list(categories))
+    return num, counts[:n], phase
 
 
 def telemetry_trial(frame: pd.DataFrame, robot: Robot, *, origin: str = "<telemetry>") -> Trial:
@@ -142,11 +197,22 @@ def telemetry_trial(frame: pd.DataFrame, robot: Robot, *, origin: str = "<teleme
         if name == "phase":
             continue
         num[name] = _numbers(frame[name], name, origin)
+    counts = np.column_stack([num.pop(n) for n in RAW_FIELDS])
+    phase = frame["phase"].fillna("").astype(str).str.strip().to_numpy()
+    return _build_trial(num, counts, phase, robot, origin)
+
+
+def _build_trial(
+    num: dict[str, np.ndarray], counts: np.ndarray, phase: Any, robot: Robot, origin: str
+) -> Trial:
+    """The telemetry Trial from checked fields: ``num`` (all but the counts and phase), ``(n, 6)`` counts."""
     t_ms = num["t_ms"]
     check_time(t_ms, origin, column="t_ms")
-    counts = np.column_stack([num[n] for n in RAW_FIELDS])
     imu = ImuMap.from_robot(robot)
-    rate, acc_pitch, _ = imu_inputs_array(counts, imu)
+    rate, acc_pitch = np.empty(len(t_ms)), np.empty(len(t_ms))
+    for i in range(0, len(t_ms), CHUNK_ROWS):  # in blocks: the temporaries stay small on long logs
+        block = slice(i, i + CHUNK_ROWS)
+        rate[block], acc_pitch[block], _ = imu_inputs_array(counts[block], imu)
     data: dict[str, Any] = {"t_s": (t_ms - t_ms[0]) / 1000.0, "t_ms": t_ms}
     for i, name in enumerate(RAW_FIELDS):
         data[f"{name}_counts"] = counts[:, i]
@@ -157,15 +223,14 @@ def telemetry_trial(frame: pd.DataFrame, robot: Robot, *, origin: str = "<teleme
     data["pitch_rate_deg_s"] = rate
     data["accel_pitch_deg"] = acc_pitch
     for name, col in TRIAL_NAMES.items():
-        data[col] = (
-            frame["phase"].fillna("").astype(str).str.strip().to_numpy() if name == "phase" else num[name]
-        )
-    out = pd.DataFrame(data)
-    quality = log_quality(t_ms, counts, out["phase"].to_numpy())
+        data[col] = phase if name == "phase" else num[name]
+    out = pd.DataFrame(data, copy=False)
+    quality = log_quality(t_ms, counts, phase)
     fps = 1000.0 / quality["median_interval_ms"] if quality["median_interval_ms"] else None
     return make_trial(
         out,
         origin=origin,
+        copy=False,  # built here: hand it over
         source="telemetry",
         fps=fps,
         robot=robot.name,
@@ -201,10 +266,10 @@ def log_quality(t_ms: np.ndarray, counts: np.ndarray, phase: np.ndarray | None =
     counts = np.asarray(counts, dtype=float)
     rails = (counts <= INT16_MIN) | (counts >= INT16_MAX)
     phases: list[str] = []
-    if phase is not None:
-        for name in phase:
-            if not phases or phases[-1] != name:
-                phases.append(str(name))
+    if phase is not None and len(phase):
+        codes, names = pd.factorize(phase)  # integer codes: no per-sample Python objects
+        starts = np.concatenate([[0], np.flatnonzero(np.diff(codes)) + 1])
+        phases = [str(names[codes[i]]) for i in starts]
     return {
         "samples": int(len(t)),
         "duration_s": float((t[-1] - t[0]) / 1000.0) if len(t) else 0.0,
@@ -276,22 +341,30 @@ def write_telemetry(frame: pd.DataFrame | Trial, path: str | Path) -> Path:
 
 def _numbers(values: pd.Series, name: str, origin: str, *, ranged: bool = True) -> np.ndarray:
     converted = pd.to_numeric(values, errors="coerce").to_numpy(dtype=float)
-    bad = ~np.isfinite(converted)
+    _check_numbers(converted, name, origin, text=values, ranged=ranged)
+    return converted
+
+
+def _check_numbers(
+    values: np.ndarray, name: str, origin: str, *, text: pd.Series | None = None, ranged: bool = True
+) -> None:
+    """Raise unless every value is finite and (``ranged``) within :data:`FIELD_RANGES` of its field."""
+    bad = ~np.isfinite(values)
     if bad.any():
         row = int(np.argmax(bad))
+        shown = text.iloc[row] if text is not None else values[row]
         raise InputError(
-            f"{origin}: expected finite numbers in column {name!r}, "
-            f"found {values.iloc[row]!r} at row {row + 1}"
+            f"{origin}: expected finite numbers in column {name!r}, found {shown!r} at row {row + 1}"
         )
     lo, hi, unit = FIELD_RANGES.get(name, (-np.inf, np.inf, "")) if ranged else (-np.inf, np.inf, "")
-    out = (converted < lo) | (converted > hi)
+    out = (values < lo) | (values > hi)
     if out.any():
         row = int(np.argmax(out))
+        shown = text.iloc[row] if text is not None else values[row]
         raise InputError(
             f"{origin}: expected values in [{lo:g}, {hi:g}] ({unit}) in column {name!r}, "
-            f"found {values.iloc[row]!r} at row {row + 1}"
+            f"found {shown!r} at row {row + 1}"
         )
-    return converted
 
 
 __all__ = ["FIELDS", "TRIAL_NAMES", "log_quality", "read_telemetry", "telemetry_trial", "write_telemetry"]
