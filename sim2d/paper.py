@@ -247,10 +247,20 @@ def paper_table(
         "water_exit/surface_start", kind="reference",
     )  # fmt: skip
     # what separates the estimate from the measurement: the same run with the effects added one by one
-    from sim2d.thrusters import ConstantThrust, propeller_thrust
+    from sim2d.thrusters import ConstantThrust
 
     protocol, robot = load_run("water_exit", case="surface_start", robot_path=robot_path, sets=sets)
-    bollard = propeller_thrust(robot).thrust_n(0.0, 1.0)
+    # the estimate's thrust is the bench's (78.9 gf at ~4.8 V: T/W 4.7), not the robot's 16 V bus at full duty
+    from trackkit.motor import DCMotor
+    from trackkit.motor import bollard as bench_bollard
+    from trackkit.propeller import G_M_S2
+    from trackkit.report.propeller import PAPER_MEASURED_GF
+
+    prop = robot.propeller
+    bench_gf = PAPER_MEASURED_GF.get((prop.blades, prop.diameter_mm))
+    if bench_gf is None:
+        bench_gf = bench_bollard(prop, DCMotor.from_config(robot.motor), 4.8).thrust_gf
+    bollard = bench_gf / 1000 * G_M_S2
     steps = [
         ("estimate's assumptions (bollard thrust, no added mass, no ventilation)",
          {"hydro.added_mass_scale": 0.0, "hydro.ventilation_depth_ratio": 0.0}, ConstantThrust(bollard)),

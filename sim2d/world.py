@@ -108,13 +108,15 @@ def rotor_time_constants_s(robot: Robot, thrust: ThrustSource) -> list[float] | 
     inertia = robot.sim.rotor_inertia_kg_m2
     if inertia <= 0 or not (hasattr(thrust, "rpm") and hasattr(thrust, "torque_nm")):
         return None
-    q_stall = robot.motor.stall_torque_mNm * 1e-3
-    w0 = robot.motor.no_load_rpm * 2 * math.pi / 60
+    # slope of the motor line: the electrical model's Kt Ke / R, else the nominal line's
+    slope = getattr(thrust, "motor_slope_nm_s", None)
+    if slope is None:
+        slope = robot.motor.stall_torque_mNm * 1e-3 / (robot.motor.no_load_rpm * 2 * math.pi / 60)
     taus = []
     for i in range(101):
         d = max(i, 1) / 100.0
         w = max(thrust.rpm(0.0, d) * 2 * math.pi / 60, 1e-6)
-        taus.append(inertia / (q_stall / w0 + 2 * thrust.torque_nm(0.0, d) / w))
+        taus.append(inertia / (slope + 2 * thrust.torque_nm(0.0, d) / w))
     return taus
 
 
@@ -183,6 +185,8 @@ class World:
         self._prop_d_mm = robot.propeller.diameter_mm
         self._lookup = self.table.lookup
         self._thrust_n = thrust.thrust_n
+        # the two motors on one shared bus (sim2d.thrusters.ElectricThrusters), when the source has it
+        self._pair = thrust.pair() if hasattr(thrust, "pair") else None
         self._acc = (0.0, 0.0)
         self._phi_prev = 0.0
         self._lag_top = self._lag_bot = 0.0
@@ -287,8 +291,15 @@ class World:
             scale = self._thrust_scale
             wake = self._wake
             # steady thrust of each rotor (in water), then its spin-up/down lag, then the immersion
-            ss_top = self._thrust_n((u - q * self._thr_top_m[1]) * wake, d_top) * scale if d_top > 0 else 0.0
-            ss_bot = self._thrust_n((u - q * self._thr_bot_m[1]) * wake, d_bot) * scale if d_bot > 0 else 0.0
+            va_top = (u - q * self._thr_top_m[1]) * wake
+            va_bot = (u - q * self._thr_bot_m[1]) * wake
+            if self._pair is not None:
+                ss_top, ss_bot = self._pair(va_top, d_top, va_bot, d_bot)
+                ss_top *= scale
+                ss_bot *= scale
+            else:
+                ss_top = self._thrust_n(va_top, d_top) * scale if d_top > 0 else 0.0
+                ss_bot = self._thrust_n(va_bot, d_bot) * scale if d_bot > 0 else 0.0
             if self._lag_table is not None:
                 table = self._lag_table
                 lag_top += (ss_top - lag_top) * table[int(d_top * 100.0 + 0.5)]

@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 from conftest import shared_file
 
-from trackkit.config import Motor, Propeller, load_robot
+from trackkit.config import Motor, Propeller
 from trackkit.errors import InputError
 from trackkit.propeller import (
     G_M_S2,
-    ThrustModel,
     bollard_point,
     bollard_sweep,
     kt_kq,
@@ -173,25 +172,12 @@ def test_freewheeling_propeller_has_zero_torque_and_drag():
     assert sol["thrust_n"][0] == 0.0 and sol["thrust_n"][1] < 0
 
 
-def test_thrust_model_interpolates_the_exact_solution():
-    robot = load_robot()
-    tm = ThrustModel.from_robot(robot)
-    bollard = bollard_point(robot.propeller, robot.motor)
-    assert tm.thrust_n(0.0, 1.0) / G_M_S2 * 1000 == pytest.approx(bollard.thrust_gf, rel=1e-9)
-    rng = np.random.default_rng(4)
-    va = rng.uniform(0.0, 2.5, 200)
-    duty = rng.uniform(0.05, 1.0, 200)
-    exact = solve_operating_points(va, duty, propeller=robot.propeller, motor=robot.motor)
-    got_t = np.array([tm.thrust_n(v, d) for v, d in zip(va, duty, strict=True)])
-    got_n = np.array([tm.rpm(v, d) for v, d in zip(va, duty, strict=True)])
-    got_q = np.array([tm.torque_nm(v, d) for v, d in zip(va, duty, strict=True)])
-    scale_t = bollard.thrust_gf * G_M_S2 / 1000
-    assert np.max(np.abs(got_t - exact["thrust_n"])) < 2e-3 * scale_t
-    assert np.max(np.abs(got_n - exact["rpm"])) < 2e-3 * bollard.rpm
-    assert np.max(np.abs(got_q - exact["torque_nm"])) < 2e-3 * bollard.torque_mNm / 1000
-    # Clipping: duty above 1 is 1, negative advance speed is the bollard value.
-    assert tm.thrust_n(-0.5, 1.5) == tm.thrust_n(0.0, 1.0)
-    assert tm.thrust_n(0.0, 0.0) == 0.0
+def test_thrust_keeps_falling_beyond_3_m_s_no_clamp():
+    prop = Propeller(3, 20.0, 0.6, 0.40)
+    va = np.linspace(0.0, 12.0, 49)
+    sol = solve_operating_points(va, 1.0, propeller=prop, motor=MOTOR)
+    assert np.all(np.diff(sol["thrust_n"]) < 0)  # strictly falling through 3 m/s and on to drag
+    assert sol["thrust_n"][-1] < 0 < sol["thrust_n"][16]
 
 
 # ----------------------------------------------------------------------------- CLI

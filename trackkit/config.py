@@ -107,12 +107,63 @@ class Thrusters:
 
 @dataclass(frozen=True)
 class Motor:
-    """Straight torque-speed line between stall torque and no-load speed."""
+    """The thruster motor: the paper's nominal line and the electrical model's constants.
+
+    ``stall_torque_mNm`` and ``no_load_rpm`` are the paper's nominal 8520-class
+    line (its Fig. thrust D); ``voltage_v`` the rated voltage. The electrical
+    model (:mod:`trackkit.motor`) uses ``kt_mNm_per_a`` (= K_e in mV·s/rad),
+    ``winding_resistance_ohm`` and ``no_load_current_a``.
+    """
 
     model: str
     stall_torque_mNm: float
     no_load_rpm: float
     voltage_v: float = 3.7
+    kt_mNm_per_a: float | None = None
+    winding_resistance_ohm: float | None = None
+    no_load_current_a: float | None = None
+
+    def check(self) -> str | None:
+        for name in ("kt_mNm_per_a", "winding_resistance_ohm"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                return f"expected a positive {name}, found {value}"
+        if self.no_load_current_a is not None and self.no_load_current_a < 0:
+            return f"expected a non-negative no_load_current_a, found {self.no_load_current_a}"
+        return None
+
+
+@dataclass(frozen=True)
+class Supply:
+    """The robot's power: the bench supply, the bulk capacitor, the MOSFETs and the logic load."""
+
+    voltage_v: float = 16.0
+    thrust_model: Literal["electric", "nominal"] = "nominal"
+    capacitor_uf: float = 1000.0
+    switch_resistance_ohm: float = 0.016
+    logic_power_w: float = 0.5
+    pwm_hz: float = 20000.0
+
+    def check(self) -> str | None:
+        if not (self.voltage_v > 0 and self.capacitor_uf > 0 and self.pwm_hz > 0):
+            return "expected positive voltage_v, capacitor_uf and pwm_hz"
+        if self.switch_resistance_ohm < 0 or self.logic_power_w < 0:
+            return "expected non-negative switch_resistance_ohm and logic_power_w"
+        return None
+
+
+@dataclass(frozen=True)
+class Tether:
+    """The tether: length and conductors (electrical: the loop resistance)."""
+
+    length_m: float = 1.0
+    conductors: int = 2
+    resistance_ohm_per_m: float = 0.3386
+
+    def check(self) -> str | None:
+        if self.length_m < 0 or self.conductors < 1 or self.resistance_ohm_per_m < 0:
+            return "expected length_m >= 0, conductors >= 1 and resistance_ohm_per_m >= 0"
+        return None
 
 
 @dataclass(frozen=True)
@@ -292,6 +343,8 @@ class Robot:
     description: str = ""
     hydro: Hydro = field(default_factory=Hydro)
     sim: SimSettings = field(default_factory=SimSettings)
+    supply: Supply = field(default_factory=Supply)
+    tether: Tether = field(default_factory=Tether)
     source: str = ""
 
 

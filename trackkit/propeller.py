@@ -18,26 +18,24 @@ The regression's basis is Rn ≈ 2e6; this robot's propellers run at a few 1e4,
 so the model is an extrapolation there and every operating point carries a
 warning when Rn < 2e5 (:data:`REYNOLDS_WARN_BELOW`).
 
-Motor: a straight torque–speed line ``Q_m(n) = Q_stall (1 − n / n_0)`` (robot
-config ``[motor]``). The operating point solves ``KQ(J) ρ n² D⁵ = Q_m(n)``; at
-J = 0 (bollard) it is the positive root of a quadratic, then ``T = KT ρ n² D⁴``.
+Motor: a straight torque–speed line ``Q_m(n) = Q_stall (1 − n / n_0)``: the
+paper's nominal 8520 line (robot config ``[motor]`` ``stall_torque_mNm``,
+``no_load_rpm``), or the line of the electrical model at a given armature
+voltage (:meth:`trackkit.motor.DCMotor.torque_line`; any object with those two
+attributes). The operating point solves ``KQ(J) ρ n² D⁵ = Q_m(n)``; at J = 0
+(bollard) it is the positive root of a quadratic, then ``T = KT ρ n² D⁴``.
 
-Thrust for the simulator, :class:`ThrustModel` (the contract with ``sim2d``):
-
-* Duty ``d`` in 0..1 scales the supply voltage, so for a DC motor both the
-  no-load speed and the stall torque scale by ``d``:
-  ``Q_m(n) = d Q_stall − Q_stall n / n_0`` (the motor line shifts parallel to
-  itself; ``d = 0`` is a coasting motor that gives no torque).
-* At advance speed ``Va > 0`` the propeller torque ``ρ D⁵ n² KQ(Va / (n D))``
-  rises monotonically with ``n``, so the match has one root, found by bisection
-  between the zero-torque speed ``n = Va / (D J_q0)`` (J_q0: where KQ = 0) and
-  the no-load speed. When the flow is so fast that even the no-load speed gives
-  J > J_q0, the propeller freewheels at J = J_q0 (zero shaft torque) and its
-  thrust is ``KT(J_q0) ρ n² D⁴`` (negative: drag).
-* ``Va < 0`` (flow from behind) is outside the regression and is treated as
-  ``Va = 0``; ``Va`` above the grid's ``va_max_m_s`` is clipped to it.
-* The solution is precomputed on a (duty, Va) grid and bilinearly interpolated,
-  so one scalar call costs about a microsecond.
+In advance (:func:`solve_line_points`): at advance speed ``Va > 0`` the
+propeller torque ``ρ D⁵ n² KQ(Va / (n D))`` rises monotonically with ``n``, so
+the match has one root, found by bisection between the zero-torque speed
+``n = Va / (D J_q0)`` (J_q0: where KQ = 0) and the line's no-load speed, at any
+``Va`` (no clamp). When the flow is so fast that even the no-load speed gives
+J > J_q0, the propeller freewheels at J = J_q0 (zero shaft torque) and its
+thrust is ``KT(J_q0) ρ n² D⁴`` (negative: drag). ``Va < 0`` (flow from behind)
+is outside the regression and is treated as ``Va = 0``.
+:func:`solve_operating_points` scales the nominal line by duty
+(``Q_m = d Q_stall − Q_stall n / n_0``); the simulator's thrust comes from the
+electrical model instead (:class:`trackkit.motor.DriveTable`).
 
 Examples
 --------
@@ -599,9 +597,11 @@ def solve_operating_points(
     rho_kg_m3: float = RHO_WATER_KG_M3,
     iterations: int = 60,
 ) -> dict[str, np.ndarray]:
-    """Exact torque-matched points at advance speeds and duties (broadcast), vectorised.
+    """Torque-matched points on the duty-scaled motor line ``Q = d Q_stall − Q_stall n / n_0``.
 
-    See the module docstring for the duty scaling and the freewheeling regime.
+    The paper's nominal line scaled by duty (see the module docstring); the
+    electrical model (:mod:`trackkit.motor`) calls :func:`solve_line_points`
+    with its own zero-speed torque and slope instead.
 
     Returns
     -------
@@ -616,8 +616,52 @@ def solve_operating_points(
     >>> np.round(s["thrust_n"] / G_M_S2 * 1000, 1).tolist()
     [78.6, 74.3]
     """
-    _check_geometry(propeller.blades, propeller.pitch_ratio, propeller.area_ratio)
     q_stall, n0 = _check_motor(motor)
+    d = np.clip(np.asarray(duty, dtype=float), 0.0, 1.0)
+    return solve_line_points(
+        advance_speed_m_s,
+        d * q_stall,
+        q_stall / n0,
+        propeller=propeller,
+        rho_kg_m3=rho_kg_m3,
+        iterations=iterations,
+    )
+
+
+def solve_line_points(
+    advance_speed_m_s: float | np.ndarray,
+    zero_speed_torque_nm: float | np.ndarray,
+    torque_slope_nm_per_rps: float | np.ndarray,
+    *,
+    propeller: PropellerLike,
+    rho_kg_m3: float = RHO_WATER_KG_M3,
+    iterations: int = 60,
+) -> dict[str, np.ndarray]:
+    """Exact torque-matched points on straight motor lines ``Q_m(n) = Q_0 − s n`` (broadcast).
+
+    ``Q_0`` is the motor's torque at zero speed (N·m) and ``s`` the line's
+    slope (N·m per rev/s, positive). At ``Va > 0`` the propeller torque
+    ``ρ D⁵ n² KQ(Va / (n D))`` rises with ``n``, so the match has one root,
+    found by bisection between the zero-torque speed ``Va / (D J_q0)`` and the
+    line's no-load speed ``Q_0 / s``; there is no limit on ``Va``. When even
+    the no-load speed gives J above J_q0 (or ``Q_0 <= 0``) the propeller
+    freewheels at J = J_q0 with zero shaft torque and a (negative) thrust
+    ``KT(J_q0) ρ n² D⁴``. ``Va < 0`` is treated as 0 (outside the regression).
+
+    Returns
+    -------
+    dict of ndarray
+        ``rpm, torque_nm, thrust_n, j`` with the broadcast shape of the inputs.
+
+    Examples
+    --------
+    >>> from trackkit.config import Propeller
+    >>> p = Propeller(3, 20.0, 0.6, 0.4)
+    >>> s = solve_line_points([0.0, 5.0], 1.8e-3, 1.8e-3 / 750.0, propeller=p)
+    >>> np.round(s["thrust_n"] / G_M_S2 * 1000, 1).tolist()
+    [78.6, -24.0]
+    """
+    _check_geometry(propeller.blades, propeller.pitch_ratio, propeller.area_ratio)
     d_m = float(propeller.diameter_mm) / 1000.0
     if not d_m > 0:
         raise InputError(f"propeller: expected a positive diameter_mm, found {propeller.diameter_mm!r}")
@@ -625,24 +669,26 @@ def solve_operating_points(
         blades=propeller.blades, pitch_ratio=propeller.pitch_ratio, area_ratio=propeller.area_ratio
     )
     j_q0 = _first_positive_root(kq_c)
-    va, d = np.broadcast_arrays(
+    va, q0, slope = np.broadcast_arrays(
         np.maximum(np.asarray(advance_speed_m_s, dtype=float), 0.0),
-        np.clip(np.asarray(duty, dtype=float), 0.0, 1.0),
+        np.asarray(zero_speed_torque_nm, dtype=float),
+        np.asarray(torque_slope_nm_per_rps, dtype=float),
     )
-    va = va.astype(float)
-    d = d.astype(float)
+    va, q0, slope = va.astype(float), q0.astype(float), slope.astype(float)
+    if np.any(~(slope > 0)):
+        raise InputError(f"motor line: expected a positive torque slope, found {np.min(slope)!r}")
     rho_d5 = rho_kg_m3 * d_m**5
-    n0_d = d * n0
+    n_no_load = np.maximum(q0, 0.0) / slope
     n_free = va / (d_m * j_q0)  # zero-torque speed at this advance speed
-    powered = (n_free < n0_d) & (d > 0)
-    # Bisection on n in [n_free, n0_d]: g rises with n (more load, less motor torque).
+    powered = (n_free < n_no_load) & (q0 > 0)
+    # Bisection on n in [n_free, n_no_load]: g rises with n (more load, less motor torque).
     lo = np.where(powered, n_free, 0.0)
-    hi = np.where(powered, n0_d, 1.0)
+    hi = np.where(powered, n_no_load, 1.0)
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         with np.errstate(divide="ignore", invalid="ignore"):
             j = np.where(mid > 0, va / (mid * d_m), 0.0)
-        g = rho_d5 * mid**2 * _polyval(kq_c, j) - (d * q_stall - q_stall * mid / n0)
+        g = rho_d5 * mid**2 * _polyval(kq_c, j) - (q0 - slope * mid)
         up = g > 0
         hi = np.where(up, mid, hi)
         lo = np.where(up, lo, mid)
@@ -660,94 +706,6 @@ def solve_operating_points(
     }
 
 
-class ThrustModel:
-    """Thrust, speed and torque of one thruster vs advance speed and duty, for the simulator.
-
-    Built once from a robot (:meth:`from_robot`), it tabulates
-    :func:`solve_operating_points` on a (duty, Va) grid and interpolates
-    bilinearly; scalar calls take about a microsecond. Duty is a fraction
-    (0..1, clipped); Va in m/s along the thrust axis (negative treated as 0,
-    above ``va_max_m_s`` clipped).
-
-    Examples
-    --------
-    >>> from trackkit.config import load_robot
-    >>> tm = ThrustModel.from_robot(load_robot())
-    >>> round(tm.thrust_n(0.0, 1.0) / G_M_S2 * 1000, 1), round(tm.rpm(0.0, 1.0))
-    (78.6, 8727)
-    >>> tm.thrust_n(0.0, 0.0)
-    0.0
-    """
-
-    def __init__(
-        self,
-        propeller: PropellerLike,
-        motor: MotorLike,
-        *,
-        rho_kg_m3: float = RHO_WATER_KG_M3,
-        va_max_m_s: float = 3.0,
-        n_duty: int = 201,
-        n_va: int = 241,
-    ):
-        if not (va_max_m_s > 0 and n_duty >= 2 and n_va >= 2):
-            raise InputError(
-                f"ThrustModel: expected va_max_m_s > 0 and grids of >= 2 points, "
-                f"found {va_max_m_s}, {n_duty}, {n_va}"
-            )
-        self.propeller = propeller
-        self.motor = motor
-        self.rho_kg_m3 = rho_kg_m3
-        self.va_max_m_s = float(va_max_m_s)
-        self.duty_grid = np.linspace(0.0, 1.0, n_duty)
-        self.va_grid_m_s = np.linspace(0.0, va_max_m_s, n_va)
-        sol = solve_operating_points(
-            self.va_grid_m_s[None, :],
-            self.duty_grid[:, None],
-            propeller=propeller,
-            motor=motor,
-            rho_kg_m3=rho_kg_m3,
-        )
-        self._tables = {
-            "thrust_n": sol["thrust_n"].tolist(),
-            "rpm": sol["rpm"].tolist(),
-            "torque_nm": sol["torque_nm"].tolist(),
-        }
-        self._n_duty = n_duty - 1
-        self._n_va = n_va - 1
-        self._va_step = va_max_m_s / (n_va - 1)
-
-    @classmethod
-    def from_robot(cls, robot: Any, *, rho_kg_m3: float = RHO_WATER_KG_M3, **kwargs: Any) -> ThrustModel:
-        """The model of ``robot.propeller`` on ``robot.motor``."""
-        return cls(robot.propeller, robot.motor, rho_kg_m3=rho_kg_m3, **kwargs)
-
-    def _lookup(self, name: str, advance_speed_m_s: float, duty: float) -> float:
-        table = self._tables[name]
-        d = min(max(duty, 0.0), 1.0) * self._n_duty
-        v = min(max(advance_speed_m_s, 0.0), self.va_max_m_s) / self._va_step
-        i = min(int(d), self._n_duty - 1)
-        k = min(int(v), self._n_va - 1)
-        fd = d - i
-        fv = v - k
-        row0 = table[i]
-        row1 = table[i + 1]
-        a = row0[k] + (row0[k + 1] - row0[k]) * fv
-        b = row1[k] + (row1[k + 1] - row1[k]) * fv
-        return a + (b - a) * fd
-
-    def thrust_n(self, advance_speed_m_s: float, duty: float) -> float:
-        """Thrust in newtons at advance speed ``Va`` (m/s) and duty (0..1)."""
-        return self._lookup("thrust_n", advance_speed_m_s, duty)
-
-    def rpm(self, advance_speed_m_s: float, duty: float) -> float:
-        """Shaft speed in rpm."""
-        return self._lookup("rpm", advance_speed_m_s, duty)
-
-    def torque_nm(self, advance_speed_m_s: float, duty: float) -> float:
-        """Shaft torque in N·m (the reaction torque on the body)."""
-        return self._lookup("torque_nm", advance_speed_m_s, duty)
-
-
 __all__ = [
     "G_M_S2",
     "NU_WATER_M2_S",
@@ -757,7 +715,6 @@ __all__ = [
     "TESTED_AREA_RATIOS",
     "BSeriesTable",
     "OperatingPoint",
-    "ThrustModel",
     "bollard_point",
     "bollard_sweep",
     "geometry_warning",
@@ -769,6 +726,7 @@ __all__ = [
     "reynolds_075r",
     "reynolds_correction",
     "reynolds_warning",
+    "solve_line_points",
     "solve_operating_points",
     "sweep_rows",
 ]
