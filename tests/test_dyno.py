@@ -75,11 +75,43 @@ def test_json_keys_in_the_documented_order(session_result):
         assert isinstance(run["pulses"], int)
 
 
-def test_model_side_by_side_is_the_torque_matched_bollard_point(session_result):
-    by = {(r.spec.blades, r.spec.diameter_mm): r.to_dict()["model_thrust_gf"] for r in session_result.runs}
-    assert by[(3, 20.0)] == pytest.approx(78.6, abs=0.05)
-    assert by[(2, 15.0)] == pytest.approx(81.3, abs=0.05)
-    assert by[(2, 30.0)] == pytest.approx(58.8, abs=0.05)
+def test_model_side_by_side_is_the_electrical_model_at_the_runs_voltage(session_result):
+    from trackkit.config import Propeller, load_robot
+    from trackkit.motor import DCMotor, bollard
+
+    motor = DCMotor.from_config(load_robot().motor)
+    for r in session_result.runs:
+        d = r.to_dict()
+        # the run's own measured voltage, not the rated 3.7 V
+        assert d["model_voltage_v"] == pytest.approx(d["voltage_v"], rel=1e-12) and 4.7 < d["voltage_v"] < 5.0
+        prop = Propeller(r.spec.blades, r.spec.diameter_mm, 0.6, 0.40)
+        op = bollard(prop, motor, d["voltage_v"])
+        assert d["model_thrust_gf"] == op.thrust_gf and d["model_current_a"] == op.current_a
+        assert d["model_power_w"] == pytest.approx(d["model_current_a"] * d["voltage_v"], rel=1e-12)
+        assert d["model_thrust_gf_per_w"] == pytest.approx(op.thrust_gf / op.power_w, rel=1e-12)
+    by = {(r.spec.blades, r.spec.diameter_mm): r.to_dict() for r in session_result.runs}
+    # the paper's nominal line is kept beside it: 78.6 gf for B3-D20 at any voltage
+    assert by[(3, 20.0)]["model_nominal_thrust_gf"] == pytest.approx(78.6, abs=0.05)
+    assert by[(2, 30.0)]["model_nominal_thrust_gf"] == pytest.approx(58.8, abs=0.05)
+
+
+def test_model_reproduces_the_calibration_runs_and_flags_the_b_series_misses(session_result):
+    by = {(r.spec.blades, r.spec.diameter_mm): r.to_dict() for r in session_result.runs}
+    # B3-D20 is the run R was fitted to; B2-D20 and B3-D30 are predictions
+    b3 = by[(3, 20.0)]
+    assert b3["model_thrust_gf"] == pytest.approx(b3["thrust_gf"], rel=0.01)
+    assert b3["model_current_a"] == pytest.approx(b3["current_a"], rel=0.01)
+    for key in ((2, 20.0), (3, 30.0)):
+        d = by[key]
+        assert d["model_thrust_gf"] == pytest.approx(d["thrust_gf"], rel=0.12), key
+        assert d["model_current_a"] == pytest.approx(d["current_a"], rel=0.12), key
+        assert d["model_thrust_gf_per_a"] == pytest.approx(d["thrust_gf_per_a"], rel=0.03), key
+        assert d["model_warnings"] == []
+    # the D15 blades (printed too thick, the paper says) and B2-D30 miss by far more: flagged
+    for key in ((2, 15.0), (3, 15.0), (2, 30.0)):
+        d = by[key]
+        assert d["thrust_gf"] < 0.6 * d["model_thrust_gf"]
+        assert len(d["model_warnings"]) == 2 and "off the model's" in d["model_warnings"][0]
 
 
 def test_session_calibration_flags_the_mislabelled_mass(session_result):

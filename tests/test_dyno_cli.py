@@ -60,7 +60,9 @@ def test_single_log_needs_scale_and_propeller_then_matches_the_session():
     assert ok.exit_code == 0, ok.output
     run = json.loads(ok.stdout)["runs"][0]
     assert run["thrust_gf"] == pytest.approx(TRUTH["runs"][3]["thrust_gf"], abs=0.5)
-    assert run["model_thrust_gf"] == pytest.approx(78.6, abs=0.05)
+    assert run["model_thrust_gf"] == pytest.approx(run["thrust_gf"], rel=0.01)  # B3-D20: R was fitted here
+    assert run["model_current_a"] == pytest.approx(run["current_a"], rel=0.01)
+    assert run["model_nominal_thrust_gf"] == pytest.approx(78.6, abs=0.05)
 
 
 def test_real_rcbenchmark_and_calibration_are_auto_detected(tmp_path):

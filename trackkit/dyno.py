@@ -47,9 +47,17 @@ Sustained values
 Per run
     Mean over pulses and the sample standard deviation over pulses (ddof 1) of
     the per-pulse values; ``thrust_gf_per_a = thrust_gf / current_a`` and
-    ``thrust_gf_per_w = thrust_gf / power_w``; the model's torque-matched
-    bollard thrust for the run's propeller on the robot's nominal motor line
-    (:func:`trackkit.propeller.bollard_point`), as the paper compares them.
+    ``thrust_gf_per_w = thrust_gf / power_w``.
+Model (side by side)
+    The electrical model (:func:`trackkit.motor.bollard`) at the run's own
+    measured voltage: the robot's fitted motor (``[motor]`` ``kt_mNm_per_a``,
+    ``winding_resistance_ohm``, ``no_load_current_a``) torque-matched to the
+    run's B-series propeller at J = 0, giving ``model_thrust_gf``,
+    ``model_current_a``, ``model_power_w`` (= V I), ``model_thrust_gf_per_a``
+    and ``model_thrust_gf_per_w``; and, for reference, the paper's nominal line
+    (``model_nominal_thrust_gf``: 1.8 mN·m / 45 krpm, whatever the voltage).
+    ``model_warnings`` names every run whose measured thrust or current is
+    more than :data:`MODEL_TOLERANCE` off the model's.
 
 Examples
 --------
@@ -734,15 +742,41 @@ def session_calibration(session: Session) -> Calibration:
     return fit_calibration(spec.mass_g, spec.raw, origin=f"{session.source}: [calibration]")
 
 
+#: Relative difference between measured and model thrust or current above which a run is flagged.
+MODEL_TOLERANCE = 0.15
+
+
 @dataclass
 class RunResult:
-    """One run of a session: per-pulse values, run statistics and the model side by side."""
+    """One run of a session: per-pulse values, run statistics and the model side by side.
+
+    ``model`` is the electrical model's point at the run's voltage
+    (:class:`trackkit.motor.ElectricalPoint`), ``nominal`` the paper's nominal
+    line's (:class:`trackkit.propeller.OperatingPoint`).
+    """
 
     spec: RunSpec
     analysis: LogAnalysis
     model: Any
     expected_pulses: int | None = None
     expected_on_s: tuple[float, ...] = ()
+    nominal: Any = None
+
+    @property
+    def model_warnings(self) -> list[str]:
+        """Measured thrust or current more than :data:`MODEL_TOLERANCE` off the model's."""
+        out = []
+        for name, unit in (("thrust_gf", "gf"), ("current_a", "A")):
+            measured, _ = self._stat(name)
+            predicted = getattr(self.model, name)
+            if math.isfinite(measured) and predicted and abs(measured / predicted - 1) > MODEL_TOLERANCE:
+                pct = 100 * (measured / predicted - 1)
+                out.append(
+                    f"measured {name.split('_')[0]} {measured:.3g} {unit} is {pct:+.0f} % "
+                    f"off the model's {predicted:.3g} {unit} at {self.model.voltage_v:.3g} V "
+                    f"(tolerance {100 * MODEL_TOLERANCE:.0f} %)"
+                )
+        return out
 
     @property
     def pulses(self) -> list[PulseResult]:
@@ -792,8 +826,15 @@ class RunResult:
             "thrust_gf_per_w": thrust / power if power else math.nan,
             "pitch_ratio": self.spec.pitch_ratio,
             "area_ratio": self.spec.area_ratio,
+            "model_voltage_v": self.model.voltage_v,
+            "model_current_a": self.model.current_a,
+            "model_power_w": self.model.power_w,
+            "model_thrust_gf_per_a": self.model.thrust_gf_per_a,
+            "model_thrust_gf_per_w": self.model.thrust_gf_per_w,
             "model_rpm": self.model.rpm,
             "model_reynolds": self.model.reynolds,
+            "model_nominal_thrust_gf": self.nominal.thrust_gf if self.nominal is not None else math.nan,
+            "model_warnings": self.model_warnings,
             "pulse_source": self.analysis.pulse_source,
             "rejected_samples": dict(self.analysis.rejected),
             "per_pulse": [p.to_dict() for p in self.pulses],
@@ -815,7 +856,10 @@ class SessionResult:
             "runs": [r.to_dict() for r in self.runs],
             "calibration": self.calibration.to_dict(),
             "session": self.session.source,
-            "model": "B-series torque match at J = 0 on the robot's nominal motor line",
+            "model": (
+                "B-series torque match at J = 0 on the robot's fitted DC motor (trackkit.motor) at each "
+                "run's measured voltage; model_nominal_thrust_gf: on the paper's nominal line"
+            ),
         }
 
 
@@ -850,9 +894,11 @@ def analyse_session(path: str | Path, *, robot: Any = None) -> SessionResult:
 def analyse(session: Session, *, robot: Any = None) -> SessionResult:
     """Analyse a validated :class:`Session` (see :func:`analyse_session`)."""
     from trackkit.config import Propeller, load_robot
+    from trackkit.motor import DCMotor, bollard
     from trackkit.propeller import bollard_point
 
     robot = robot if robot is not None else load_robot()
+    motor = DCMotor.from_config(robot.motor)
     calibration = session_calibration(session)
     expected = expected_pulses(session.protocol)
     on_s = expected_on_s(session.protocol)
@@ -860,10 +906,17 @@ def analyse(session: Session, *, robot: Any = None) -> SessionResult:
     for spec in session.run:
         trial = read_bench_log(session.folder / spec.file)
         analysis = analyse_log(trial, counts_per_gram=calibration.counts_per_gram, settings=session.analysis)
-        model = bollard_point(
-            Propeller(spec.blades, spec.diameter_mm, spec.pitch_ratio, spec.area_ratio), robot.motor
+        prop = Propeller(spec.blades, spec.diameter_mm, spec.pitch_ratio, spec.area_ratio)
+        volts = [p.voltage_v for p in analysis.pulses if math.isfinite(p.voltage_v)]
+        if not volts:
+            raise InputError(
+                f"{session.folder / spec.file}: expected bus voltages in the settled pulses (for the "
+                "model at the run's voltage), found none"
+            )
+        model = bollard(prop, motor, float(np.mean(volts)))
+        runs.append(
+            RunResult(spec, analysis, model, expected, on_s, nominal=bollard_point(prop, robot.motor))
         )
-        runs.append(RunResult(spec, analysis, model, expected, on_s))
     return SessionResult(session, calibration, runs)
 
 
@@ -989,6 +1042,7 @@ __all__ = [
     "Calibration",
     "CalibrationPoint",
     "DynoSettings",
+    "MODEL_TOLERANCE",
     "LogAnalysis",
     "PulseResult",
     "RunResult",

@@ -242,7 +242,9 @@ def operating_points(
     Returns
     -------
     dict of ndarray
-        ``rpm, torque_nm, thrust_n, j, current_a`` (0 when the motor coasts).
+        ``rpm, torque_nm, thrust_n, j, current_a``. When the propeller freewheels
+        the current is ``(V − K_e ω) / R`` clipped to ``0..I_0`` (continuous at
+        the no-load speed; no reverse current).
 
     Examples
     --------
@@ -254,7 +256,14 @@ def operating_points(
     q0, slope = motor.line_coefficients(armature_voltage_v)
     sol = solve_line_points(advance_speed_m_s, q0, slope, propeller=propeller, rho_kg_m3=rho_kg_m3)
     powered = sol["torque_nm"] > 0
-    sol["current_a"] = np.where(powered, motor.current_a(sol["torque_nm"]), 0.0)
+    # freewheeling (flow faster than the no-load speed allows): the winding still draws
+    # (V - Ke w) / R, between 0 (no reverse current) and I0 (at the no-load speed): continuous
+    omega = sol["rpm"] * TWO_PI / 60.0
+    volts = np.broadcast_to(np.asarray(armature_voltage_v, dtype=float), omega.shape)
+    coasting = np.clip(
+        (volts - motor.kt_nm_per_a * omega) / motor.resistance_ohm, 0.0, motor.no_load_current_a
+    )
+    sol["current_a"] = np.where(powered, motor.current_a(sol["torque_nm"]), coasting)
     return sol
 
 

@@ -3,8 +3,10 @@
 :func:`write_session_report` writes, into one folder,
 
 * ``dyno_report.md`` — the run table (thrust mean ± sd over pulses, current,
-  power, thrust per ampere and per watt, the model's bollard thrust and the
-  measured/model ratio), the calibration (residuals, flagged masses), warnings;
+  power, thrust per ampere and per watt; beside them the electrical model's
+  thrust, measured/model ratio, current, gf/A and gf/W at the run's voltage,
+  and the paper's nominal-line thrust), the calibration (residuals, flagged
+  masses), data and model warnings;
 * ``dyno_results.json`` — the ``trackkit dyno --json`` result;
 * ``dyno_trace_<log>.png`` per run — thrust (baseline-subtracted per pulse) and
   current against time, the relay pulses, rest windows and settled windows
@@ -52,6 +54,10 @@ RUN_COLUMNS = (
     "thrust_gf_per_w",
     "model_thrust_gf",
     "measured_over_model",
+    "model_current_a",
+    "model_thrust_gf_per_a",
+    "model_thrust_gf_per_w",
+    "model_nominal_thrust_gf",
 )
 
 
@@ -174,8 +180,10 @@ def session_markdown(result: SessionResult, figures: list[Path]) -> str:
         f"Session `{s.source}`" + (f", protocol `{s.protocol}`" if s.protocol else "") + ".",
         "Thrust: robust mean over the settled part of each pulse after subtracting a zero interpolated "
         "between the rest windows before and after it; run values are mean ± sd over pulses. Model: "
-        "Wageningen B-series torque match at J = 0 on the robot's nominal motor line "
-        "(Rn(0.75R) ~ 1e4–1e5, far below the regression's basis: an extrapolation).",
+        "Wageningen B-series torque match at J = 0 on the robot's fitted DC motor (trackkit.motor: "
+        "Kt = Ke, R, I0) at each run's measured voltage; `model_nominal_thrust_gf` on the paper's "
+        "nominal 1.8 mN·m / 45 krpm line (Rn(0.75R) ~ 1e4–1e5, far below the regression's basis: "
+        "an extrapolation).",
         "",
         markdown_table(run_rows(result)),
         "",
@@ -207,6 +215,7 @@ def session_markdown(result: SessionResult, figures: list[Path]) -> str:
     else:
         lines.append(f"Given: {cal.counts_per_gram:.6g} counts/g.")
     warnings = [f"- `{r.spec.file}`: {w}" for r in result.runs for w in r.warnings]
+    warnings += [f"- `{r.spec.file}`: model: {w}" for r in result.runs for w in r.model_warnings]
     rejected = [f"`{r.spec.file}` {r.analysis.rejected}" for r in result.runs]
     lines += ["", "## Data quality", "", "Rejected HX711 samples: " + ", ".join(rejected) + "."]
     lines += ["", *(warnings or ["No warnings."]), "", "## Figures", ""]
