@@ -195,7 +195,12 @@ def test_cli_json_keys_and_values():
     result = _run(["bseries", "--blades", "3", "--diameter-mm", "20", "--json"])
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
-    assert list(data) == ["kt", "kq", "rpm", "torque_mNm", "thrust_gf", "reynolds"]
+    assert list(data)[:6] == ["kt", "kq", "rpm", "torque_mNm", "thrust_gf", "reynolds"]
+    assert list(data)[6:] == ["voltage_v", "current_a", "power_w", "thrust_gf_per_a", "thrust_gf_per_w"]
+    # the nominal line as an ideal motor at its rated 3.7 V: the issue's ~1.85 A
+    assert data["voltage_v"] == 3.7 and data["current_a"] == pytest.approx(1.85, abs=0.01)
+    assert data["power_w"] == pytest.approx(3.7 * data["current_a"])
+    assert data["thrust_gf_per_w"] == pytest.approx(data["thrust_gf"] / data["power_w"])
     assert data["thrust_gf"] == pytest.approx(78.6, abs=0.05)
     assert data["rpm"] == pytest.approx(8727, abs=0.5)
     assert "extrapolation" in result.stderr
@@ -219,6 +224,42 @@ def test_cli_sweep_table_and_figures(tmp_path):
     assert text.exit_code == 0 and "83.7" in text.stdout and "16014" in text.stdout
 
 
+def test_cli_fitted_motor_at_the_bench_voltage_is_the_dyno_model():
+    import json
+
+    from trackkit.config import load_robot
+    from trackkit.motor import DCMotor, bollard
+
+    result = _run(
+        ["bseries", "--blades", "3", "--diameter-mm", "20", "--motor", "fitted", "--voltage-v", "4.75"]
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads(
+        _run(
+            [
+                "bseries",
+                "--blades",
+                "3",
+                "--diameter-mm",
+                "20",
+                "--motor",
+                "fitted",
+                "--voltage-v",
+                "4.75",
+                "--json",
+            ]
+        ).stdout
+    )
+    op = bollard(Propeller(3, 20.0, 0.6, 0.40), DCMotor.from_config(load_robot().motor), 4.75)
+    assert data["thrust_gf"] == pytest.approx(op.thrust_gf, rel=1e-12)
+    assert data["current_a"] == pytest.approx(op.current_a, rel=1e-12)
+    # the bench's 78.9 gf at 2.95 A (paper), within the fit's 1 %
+    assert data["thrust_gf"] == pytest.approx(78.9, rel=0.01) and data["current_a"] == pytest.approx(
+        2.95, rel=0.01
+    )
+    assert "fitted motor at 4.75 V" in result.stdout
+
+
 def test_cli_single_propeller_figures(tmp_path):
     result = _run(["bseries", "--blades", "2", "--diameter-mm", "15", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
@@ -238,6 +279,11 @@ def test_cli_single_propeller_figures(tmp_path):
         (["--sweep", "30:10:1"], "START <= STOP"),
         ([], "expected --blades and --diameter-mm"),
         (["--blades", "3", "--diameter-mm", "20", "--rho", "0"], "--rho"),
+        (
+            ["--blades", "3", "--diameter-mm", "20", "--motor", "big"],
+            "--motor: expected 'nominal' or 'fitted'",
+        ),
+        (["--blades", "3", "--diameter-mm", "20", "--voltage-v", "-1"], "--voltage-v: expected a positive"),
     ],
 )
 def test_cli_bad_input_one_line_exit_2_no_output(tmp_path, args, message):

@@ -57,10 +57,12 @@ from trackkit.errors import InputError
 from trackkit.propeller import (
     G_M_S2,
     RHO_WATER_KG_M3,
+    OperatingPoint,
     PropellerLike,
     bollard_point,
     kt_kq,
     solve_line_points,
+    sweep_rows,
 )
 
 TWO_PI = 2.0 * math.pi
@@ -178,6 +180,7 @@ class ElectricalPoint:
     power_w: float
     reynolds: float
     warnings: tuple[str, ...] = ()
+    point: OperatingPoint | None = None
 
     @property
     def thrust_gf_per_a(self) -> float:
@@ -202,7 +205,12 @@ class ElectricalPoint:
 
 
 def bollard(
-    propeller: PropellerLike, motor: DCMotor, voltage_v: float, *, rho_kg_m3: float = RHO_WATER_KG_M3
+    propeller: PropellerLike,
+    motor: DCMotor,
+    voltage_v: float,
+    *,
+    rho_kg_m3: float = RHO_WATER_KG_M3,
+    reynolds_correction: bool = False,
 ) -> ElectricalPoint:
     """The bollard (J = 0) point of ``propeller`` on ``motor`` at terminal voltage ``voltage_v`` (duty 1).
 
@@ -215,7 +223,9 @@ def bollard(
     """
     if not (math.isfinite(voltage_v) and voltage_v > 0):
         raise InputError(f"motor: expected a positive voltage in V, found {voltage_v!r}")
-    op = bollard_point(propeller, motor.torque_line(voltage_v), rho_kg_m3=rho_kg_m3)
+    op = bollard_point(
+        propeller, motor.torque_line(voltage_v), rho_kg_m3=rho_kg_m3, reynolds_correction=reynolds_correction
+    )
     current = float(motor.current_a(op.torque_mNm / 1000.0))
     return ElectricalPoint(
         voltage_v=float(voltage_v),
@@ -226,7 +236,104 @@ def bollard(
         power_w=current * float(voltage_v),
         reynolds=op.reynolds,
         warnings=op.warnings,
+        point=op,
     )
+
+
+def with_electrics(row: dict[str, Any], motor: DCMotor, voltage_v: float) -> dict[str, Any]:
+    """A bollard row (``thrust_gf``, ``torque_mNm``) with the model's electrics appended.
+
+    Adds ``voltage_v, current_a, power_w, thrust_gf_per_a, thrust_gf_per_w``
+    (current from the shaft torque, ``Q / K_t + I_0``; power ``V I``).
+
+    Examples
+    --------
+    >>> r = with_electrics({"thrust_gf": 50.0, "torque_mNm": 1.0}, DCMotor(5e-4, 1.5, 0.1), 4.0)
+    >>> r["current_a"], r["power_w"], r["thrust_gf_per_a"]
+    (2.1, 8.4, 23.80952380952381)
+    """
+    current = float(motor.current_a(row["torque_mNm"] / 1000.0))
+    power = current * voltage_v
+    return {
+        **row,
+        "voltage_v": float(voltage_v),
+        "current_a": current,
+        "power_w": power,
+        "thrust_gf_per_a": row["thrust_gf"] / current if current > 0 else math.nan,
+        "thrust_gf_per_w": row["thrust_gf"] / power if power > 0 else math.nan,
+    }
+
+
+def sweep(
+    diameters_mm: Any,
+    *,
+    motor: DCMotor,
+    voltage_v: float,
+    blades: tuple[int, ...] = (2, 3),
+    pitch_ratio: float = 0.6,
+    area_ratio: float = 0.40,
+    rho_kg_m3: float = RHO_WATER_KG_M3,
+    reynolds_correction: bool = False,
+) -> list[dict[str, Any]]:
+    """Thrust-vs-diameter rows (:func:`trackkit.propeller.sweep_rows`) at ``voltage_v``, with the electrics.
+
+    Examples
+    --------
+    >>> rows = sweep([20.0], motor=DCMotor.nominal(type("M", (), {"voltage_v": 3.7,
+    ...     "no_load_rpm": 45000.0, "stall_torque_mNm": 1.8})), voltage_v=3.7)
+    >>> [(r["blades"], round(r["thrust_gf"], 1), round(r["current_a"], 2)) for r in rows]
+    [(2, 76.7, 1.84), (3, 78.6, 1.85)]
+    """
+    rows = sweep_rows(
+        np.asarray(diameters_mm, dtype=float),
+        blades=blades,
+        pitch_ratio=pitch_ratio,
+        area_ratio=area_ratio,
+        motor=motor.torque_line(voltage_v),
+        rho_kg_m3=rho_kg_m3,
+        reynolds_correction=reynolds_correction,
+    )
+    return [with_electrics(r, motor, voltage_v) for r in rows]
+
+
+def advance_curves(
+    propeller: PropellerLike,
+    motor: DCMotor,
+    voltage_v: float,
+    advance_speed_m_s: Any,
+    duties: Sequence[float] = (1.0, 0.5, 0.24),
+    *,
+    rho_kg_m3: float = RHO_WATER_KG_M3,
+) -> dict[str, dict[str, np.ndarray]]:
+    """Thrust (gf) and current (A) against advance speed at each duty, on a stiff bus at ``voltage_v``.
+
+    The mean armature voltage is ``d V`` (PWM averaging); keys ``"duty 24%"``
+    etc., each ``{"thrust_gf", "current_a"}``.
+
+    Examples
+    --------
+    >>> from trackkit.config import Propeller
+    >>> c = advance_curves(Propeller(3, 20.0, 0.6, 0.4), DCMotor(5e-4, 1.5, 0.1), 4.8, [0.0, 1.0])
+    >>> list(c), bool(c["duty 100%"]["thrust_gf"][0] > c["duty 100%"]["thrust_gf"][1])
+    (['duty 100%', 'duty 50%', 'duty 24%'], True)
+    """
+    out = {}
+    for duty in duties:
+        sol = operating_points(propeller, motor, duty * voltage_v, advance_speed_m_s, rho_kg_m3=rho_kg_m3)
+        out[f"duty {duty:.0%}"] = {
+            "thrust_gf": sol["thrust_n"] / G_M_S2 * 1000,
+            "current_a": sol["current_a"],
+        }
+    return out
+
+
+def choose_motor(motor_config: Any, which: str) -> DCMotor:
+    """``"nominal"``: the paper's line as an ideal motor (:meth:`DCMotor.nominal`); ``"fitted"``: the fit."""
+    if which == "nominal":
+        return DCMotor.nominal(motor_config)
+    if which == "fitted":
+        return DCMotor.from_config(motor_config)
+    raise InputError(f"--motor: expected 'nominal' or 'fitted', found {which!r}")
 
 
 def operating_points(
@@ -662,10 +769,14 @@ __all__ = [
     "MotorFit",
     "Supply",
     "TorqueLine",
+    "advance_curves",
     "bollard",
+    "choose_motor",
     "drive_table",
     "fit_motor",
     "operating_points",
     "robot_drive",
     "shaft_from_thrust",
+    "sweep",
+    "with_electrics",
 ]

@@ -1,4 +1,4 @@
-"""``trackkit bseries``: the Wageningen B-series model against the robot's motor line."""
+"""``trackkit bseries``: the Wageningen B-series model against the robot's motor at a voltage."""
 
 from __future__ import annotations
 
@@ -54,6 +54,20 @@ def bseries(
             "--sweep", help="Diameters START:STOP:STEP in mm: thrust-vs-diameter table, Z = 2 and 3."
         ),
     ] = None,
+    motor_name: Annotated[
+        str,
+        typer.Option(
+            "--motor",
+            help="nominal: the paper's 1.8 mN·m / 45 krpm line as an ideal motor; "
+            "fitted: the robot's bench-fitted Kt, R, I0.",
+        ),
+    ] = "nominal",
+    voltage_v: Annotated[
+        float | None,
+        typer.Option(
+            "--voltage-v", help="Motor terminal voltage (default: the robot's rated motor.voltage_v)."
+        ),
+    ] = None,
     reynolds_correction: Annotated[
         bool, typer.Option("--reynolds-correction", help="Apply the Reynolds correction (only Rn > 2e6).")
     ] = False,
@@ -62,40 +76,46 @@ def bseries(
     json: JsonOpt = False,
     out: OutOpt = None,
 ) -> None:
-    """Torque-matched bollard point of a B-series propeller on the motor line (or a diameter sweep).
+    """Torque-matched bollard point of a B-series propeller on the motor at a voltage (or a diameter sweep).
 
-    JSON: ``kt, kq, rpm, torque_mNm, thrust_gf, reynolds`` for one propeller;
-    ``{"rows": [{diameter_mm, blades, kt, ...}]}`` for ``--sweep``. With
-    ``--out``: the open-water and advance figures (one propeller) or the
-    torque-match and thrust-vs-diameter figures (sweep).
+    JSON: ``kt, kq, rpm, torque_mNm, thrust_gf, reynolds`` then the model's
+    electrics ``voltage_v, current_a, power_w, thrust_gf_per_a,
+    thrust_gf_per_w`` for one propeller; ``{"rows": [{diameter_mm, blades, kt,
+    ...}]}`` for ``--sweep``. With ``--out``: the open-water and advance
+    figures (one propeller) or the torque-match and thrust-vs-diameter figures
+    (sweep).
     """
     import numpy as np
 
     from trackkit.config import Propeller, load_robot
-    from trackkit.propeller import (
-        G_M_S2,
-        bollard_point,
-        geometry_warning,
-        open_water,
-        reynolds_warning,
-        solve_operating_points,
-        sweep_rows,
-    )
+    from trackkit.motor import advance_curves, bollard, choose_motor, with_electrics
+    from trackkit.motor import sweep as electric_sweep
+    from trackkit.propeller import geometry_warning, open_water, reynolds_warning
     from trackkit.report import propeller as figures
     from trackkit.report.tables import text_table
 
     if not (math.isfinite(rho_kg_m3) and rho_kg_m3 > 0):
         raise InputError(f"--rho: expected a positive density in kg/m³, found {rho_kg_m3}")
-    motor = load_robot(robot).motor
+    motor_cfg = load_robot(robot).motor
+    motor = choose_motor(motor_cfg, motor_name)
+    volts = float(motor_cfg.voltage_v if voltage_v is None else voltage_v)
+    if not (math.isfinite(volts) and volts > 0):
+        raise InputError(f"--voltage-v: expected a positive voltage in V, found {volts}")
+    line = motor.torque_line(volts)
+    described = (
+        f"{motor_name} motor at {volts:g} V ({line.stall_torque_mNm:.3g} mN·m stall / "
+        f"{line.no_load_rpm:.0f} rpm no-load)"
+    )
     if sweep is not None:
         diameters = np.array(parse_range(sweep))
         zs = (blades,) if blades is not None else (2, 3)
-        rows = sweep_rows(
+        rows = electric_sweep(
             diameters,
+            motor=motor,
+            voltage_v=volts,
             blades=zs,
             pitch_ratio=pitch_ratio,
             area_ratio=area_ratio,
-            motor=motor,
             rho_kg_m3=rho_kg_m3,
             reynolds_correction=reynolds_correction,
         )
@@ -111,7 +131,7 @@ def bseries(
         if out is not None:
             files = figures.model_figures(
                 out,
-                motor=motor,
+                motor=line,
                 diameters_mm=diameters,
                 blades=zs,
                 pitch_ratio=pitch_ratio,
@@ -128,10 +148,11 @@ def bseries(
                     if r["diameter_mm"] == float(d):
                         row[f"Z{r['blades']}_thrust_gf"] = round(r["thrust_gf"], 1)
                         row[f"Z{r['blades']}_rpm"] = round(r["rpm"])
+                        row[f"Z{r['blades']}_current_a"] = round(r["current_a"], 2)
+                        row[f"Z{r['blades']}_gf_per_w"] = round(r["thrust_gf_per_w"], 2)
                 table.append(row)
             typer.echo(
-                f"Torque-matched bollard thrust, P/D {pitch_ratio:g}, AE/A0 {area_ratio:g}, motor "
-                f"{motor.stall_torque_mNm:g} mN·m stall / {motor.no_load_rpm:g} rpm no-load"
+                f"Torque-matched bollard thrust, P/D {pitch_ratio:g}, AE/A0 {area_ratio:g}, {described}"
             )
             typer.echo(text_table(table))
             for path in files:
@@ -142,7 +163,7 @@ def bseries(
             "bseries: expected --blades and --diameter-mm (or --sweep START:STOP:STEP), found neither"
         )
     prop = Propeller(blades, diameter_mm, pitch_ratio, area_ratio)
-    op = bollard_point(prop, motor, rho_kg_m3=rho_kg_m3, reynolds_correction=reynolds_correction)
+    op = bollard(prop, motor, volts, rho_kg_m3=rho_kg_m3, reynolds_correction=reynolds_correction)
     for warning in op.warnings:
         typer.echo(f"warning: {warning}", err=True)
     files = []
@@ -161,22 +182,21 @@ def bseries(
             )
         )
         va = np.linspace(0.0, 2.0, 101)
-        curves = {}
-        for duty in (1.0, 0.5, 0.24):
-            sol = solve_operating_points(va, duty, propeller=prop, motor=motor, rho_kg_m3=rho_kg_m3)
-            curves[f"duty {duty:.0%}"] = sol["thrust_n"] / G_M_S2 * 1000
+        curves = advance_curves(prop, motor, volts, va, rho_kg_m3=rho_kg_m3)
         files.append(
             figures.advance_figure(
-                out / "bseries_thrust_vs_advance.png", va, curves, title=f"Torque-matched thrust, {name}"
+                out / "bseries_thrust_vs_advance.png",
+                va,
+                {label: c["thrust_gf"] for label, c in curves.items()},
+                title=f"Torque-matched thrust, {name}, {motor_name} motor, duty × {volts:g} V",
             )
         )
+    result = with_electrics(op.point.to_dict(), motor, volts)
     if json:
-        print_json(op.to_dict())
+        print_json(result)
         return
-    typer.echo(
-        f"B{blades}-{round(area_ratio * 100)} P/D {pitch_ratio:g}, D = {diameter_mm:g} mm at J = 0 on "
-        f"{motor.stall_torque_mNm:g} mN·m / {motor.no_load_rpm:g} rpm"
-    )
-    typer.echo(text_table([{"quantity": k, "value": v} for k, v in op.to_dict().items()]))
+    typer.echo(f"B{blades}-{round(area_ratio * 100)} P/D {pitch_ratio:g}, D = {diameter_mm:g} mm")
+    typer.echo(f"at J = 0 on the {described}")
+    typer.echo(text_table([{"quantity": k, "value": v} for k, v in result.items()]))
     for path in files:
         typer.echo(f"wrote {path}")
