@@ -10,8 +10,10 @@
    points, each with KT, KQ, rpm, torque, thrust, Rn). Baseline in the same
    run: the same 400 points one by one through ``bollard_point``. Target:
    under 0.5 s.
-3. ``ThrustModel.thrust_n`` per call (the simulator calls it twice a physics
-   step), against an empty Python function call.
+3. The simulator's thrust call, once per physics step for both thrusters on
+   the shared bus (``Bus.pair_n``: a Newton step on the bus sag and two table
+   lookups, :mod:`trackkit.motor`), with the electric and the nominal model,
+   against an empty Python function call; and one ``DriveTable.lookup``.
 
 Medians of repeats. Run: ``python benchmarks/bench_dyno.py [--repeats 5] [--hours 1]``.
 """
@@ -35,7 +37,8 @@ from timing import median_time  # noqa: E402
 from trackkit.config import Propeller, load_robot  # noqa: E402
 from trackkit.dyno import analyse_log  # noqa: E402
 from trackkit.io.dyno import read_bench_log  # noqa: E402
-from trackkit.propeller import ThrustModel, bollard_point, sweep_rows  # noqa: E402
+from trackkit.motor import Bus, drive_table, robot_drive  # noqa: E402
+from trackkit.propeller import bollard_point, sweep_rows  # noqa: E402
 
 
 def _generator():
@@ -103,28 +106,38 @@ def main() -> None:
     )
     print(f"  ratio               {t_sweep / t_loop:.3f} x loop")
 
-    model = ThrustModel.from_robot(robot)
-    n_calls = 200_000
-    va = np.random.default_rng(0).uniform(0, 2, n_calls).tolist()
+    n_calls = 100_000
+    rng = np.random.default_rng(0)
+    va = rng.uniform(0, 2, n_calls).tolist()
+    duty = rng.uniform(0.1, 0.4, n_calls).tolist()
 
-    def calls():
-        f = model.thrust_n
-        for v in va:
-            f(v, 0.6)
-
-    def empty(v, duty):
+    def empty(v, d, v2, d2):
         return v
 
     def baseline_calls():
-        for v in va:
-            empty(v, 0.6)
+        for v, d in zip(va, duty, strict=True):
+            empty(v, d, v, d)
 
-    t_calls = median_time(calls, args.repeats) / n_calls
     t_empty = median_time(baseline_calls, args.repeats) / n_calls
-    print("ThrustModel.thrust_n (simulator, 2 calls per physics step)")
-    print(f"  per call            median {t_calls * 1e6:.2f} µs")
-    print(f"  empty Python call   median {t_empty * 1e6:.2f} µs   (baseline)")
-    print(f"  ratio               {t_calls / t_empty:.1f} x empty call")
+    print("simulator thrust, both thrusters on the shared bus, once per physics step")
+    for mode in ("electric", "nominal"):
+        rob = load_robot(overrides={"supply.thrust_model": mode})
+        supply, _ = robot_drive(rob)
+        table = drive_table(rob)
+        pair = Bus(supply, table).pair_n
+
+        def calls(pair=pair):
+            for v, d in zip(va, duty, strict=True):
+                pair(v, d, v, d)
+
+        def lookups(lookup=table.lookup):
+            for v, d in zip(va, duty, strict=True):
+                lookup(d * 16.0, v)
+
+        t_pair = median_time(calls, args.repeats) / n_calls
+        t_lookup = median_time(lookups, args.repeats) / n_calls
+        print(f"  Bus.pair_n ({mode:8s}) median {t_pair * 1e6:.2f} µs; one lookup {t_lookup * 1e6:.2f} µs")
+    print(f"  empty Python call   median {t_empty * 1e6:.2f} µs   (baseline, same arguments)")
 
 
 if __name__ == "__main__":

@@ -572,6 +572,8 @@ class DriveTable:
         self._nv, self._nva = n_voltage - 1, n_va - 1
         self._v_step = voltage_max_v / self._nv
         self._va_step = va_max_m_s / self._nva
+        self._inv_v = 1.0 / self._v_step
+        self._inv_va = 1.0 / self._va_step
 
     def _exact(self, voltage_v: float, va: float) -> tuple[float, float, float, float]:
         dv = 1e-3
@@ -589,22 +591,31 @@ class DriveTable:
         """
         if advance_speed_m_s > self.va_max_m_s:
             return self._exact(min(max(voltage_v, 0.0), self.voltage_max_v), advance_speed_m_s)
-        x = min(max(voltage_v, 0.0), self.voltage_max_v) / self._v_step
-        y = (advance_speed_m_s if advance_speed_m_s > 0.0 else 0.0) / self._va_step
+        x = voltage_v * self._inv_v if voltage_v > 0.0 else 0.0
         i = int(x)
         if i >= self._nv:
             i = self._nv - 1
+            if x > self._nv:
+                x = self._nv
+        y = advance_speed_m_s * self._inv_va if advance_speed_m_s > 0.0 else 0.0
         k = int(y)
         if k >= self._nva:
             k = self._nva - 1
-        fx, fy = x - i, y - k
-        t0, t1 = self._thrust[i], self._thrust[i + 1]
-        c0, c1 = self._current[i], self._current[i + 1]
-        ta = t0[k] + (t0[k + 1] - t0[k]) * fy
-        tb = t1[k] + (t1[k + 1] - t1[k]) * fy
-        ca = c0[k] + (c0[k + 1] - c0[k]) * fy
-        cb = c1[k] + (c1[k + 1] - c1[k]) * fy
-        inv = 1.0 / self._v_step
+        fx = x - i
+        fy = y - k
+        t0 = self._thrust[i]
+        t1 = self._thrust[i + 1]
+        c0 = self._current[i]
+        c1 = self._current[i + 1]
+        a = t0[k]
+        ta = a + (t0[k + 1] - a) * fy
+        a = t1[k]
+        tb = a + (t1[k + 1] - a) * fy
+        a = c0[k]
+        ca = a + (c0[k + 1] - a) * fy
+        a = c1[k]
+        cb = a + (c1[k + 1] - a) * fy
+        inv = self._inv_v
         return ta + (tb - ta) * fx, ca + (cb - ca) * fx, (tb - ta) * inv, (cb - ca) * inv
 
     def value(self, name: str, voltage_v: float, advance_speed_m_s: float) -> float:
