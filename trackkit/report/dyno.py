@@ -139,13 +139,21 @@ def _baseline_mid(p) -> float:
 
 
 def measured_model_figure(result: SessionResult, path: Path, *, motor: Any) -> Path:
-    """Measured thrust (mean ± sd over pulses) vs diameter over the model curves and the paper's points."""
+    """Measured thrust (mean ± sd over pulses) vs diameter over the model curves and the paper's points.
+
+    The curves are the robot's fitted motor (:class:`trackkit.motor.DCMotor`,
+    from ``motor``, the robot's ``[motor]``) at the session's mean run voltage.
+    """
+    from trackkit.motor import DCMotor
+
     geometry = {(r.spec.pitch_ratio, r.spec.area_ratio) for r in result.runs}
     pd_, ae = sorted(geometry)[0]
     d = np.linspace(10.0, 30.0, 81)
     blades = sorted({r.spec.blades for r in result.runs} | {2, 3})
+    volts = float(np.mean([r.model.voltage_v for r in result.runs]))
+    line = DCMotor.from_config(motor).torque_line(volts)
     sweeps = {
-        z: bollard_sweep(d, blades=z, pitch_ratio=pd_, area_ratio=ae, motor=motor)
+        z: bollard_sweep(d, blades=z, pitch_ratio=pd_, area_ratio=ae, motor=line)
         for z in blades
         if z in (2, 3)
     }
@@ -164,7 +172,7 @@ def measured_model_figure(result: SessionResult, path: Path, *, motor: Any) -> P
             {"blades": z, "diameter_mm": dm, "thrust_gf": gf, "label": "paper"}
             for (z, dm), gf in PAPER_MEASURED_GF.items()
         ]
-    title = f"Measured vs model bollard thrust (P/D {pd_:g}, AE/A0 {ae:g})"
+    title = f"Measured vs model bollard thrust (P/D {pd_:g}, AE/A0 {ae:g}; fitted motor at {volts:.2f} V)"
     if len(geometry) > 1:
         title += f"; model curves for the first of {len(geometry)} geometries"
     return thrust_diameter_figure(path, sweeps, measured=measured, title=title)
