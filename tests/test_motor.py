@@ -247,3 +247,20 @@ def test_real_thrust_stand_current_from_torque_and_speed_by_the_loss_model():
     assert np.sqrt(np.mean(err**2)) < 0.08  # measured: 4.3 % RMS on the ten held-out steps
     lossless = w[~train] * q[~train] / v[~train] / i[~train] - 1
     assert np.sqrt(np.mean(lossless**2)) > 0.5  # shaft power alone misses by ~66 %
+
+
+def test_world_drives_both_thrusters_through_one_bus():
+    from sim2d.thrusters import ElectricThrusters
+    from sim2d.world import World
+
+    robot = load_robot(overrides=ELECTRIC)
+    th = ElectricThrusters(robot)
+    world = World(robot, th, mount="bench", z_mm=-200.0)
+    world.duty_top, world.duty_bot = 0.5, 0.3
+    for _ in range(5):
+        world.step(0.002)
+    want = th.pair()(0.0, 0.5, 0.0, 0.3)
+    assert world.thrust_top_n == pytest.approx(want[0], rel=1e-6)
+    assert world.thrust_bot_n == pytest.approx(want[1], rel=1e-6)
+    # the bottom motor's load sags the top one's voltage: less than it gets alone
+    assert world.thrust_top_n < th.thrust_n(0.0, 0.5)
