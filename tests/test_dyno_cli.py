@@ -40,6 +40,7 @@ def test_session_report_files(tmp_path):
     assert result.exit_code == 0, result.output
     names = sorted(p.name for p in tmp_path.iterdir())
     assert "dyno_report.md" in names and "dyno_thrust_vs_diameter.png" in names
+    assert "dyno_electrics_vs_diameter.png" in names
     assert sum(n.startswith("dyno_trace_") and n.endswith(".png") for n in names) == 6
     assert sum(n.startswith("dyno_trace_") and n.endswith(".csv") for n in names) == 6
     for name in names:

@@ -218,7 +218,11 @@ def test_cli_sweep_table_and_figures(tmp_path):
         for blades, (gf, rpm) in zip((2, 3), refs, strict=True):
             assert by_key[(blades, float(d))]["thrust_gf"] == pytest.approx(gf, abs=0.051)
             assert by_key[(blades, float(d))]["rpm"] == pytest.approx(rpm, abs=0.51)
-    for name in ("bseries_torque_match.png", "bseries_thrust_vs_diameter.png"):
+    for name in (
+        "bseries_torque_match.png",
+        "bseries_thrust_vs_diameter.png",
+        "bseries_electrics_vs_diameter.png",
+    ):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     text = _run(["bseries", "--sweep", "10:30:5"])
     assert text.exit_code == 0 and "83.7" in text.stdout and "16014" in text.stdout

@@ -138,6 +138,13 @@ def bseries(
                 area_ratio=area_ratio,
                 rho_kg_m3=rho_kg_m3,
             )
+            files.append(
+                figures.electrics_figure(
+                    out / "bseries_electrics_vs_diameter.png",
+                    rows,
+                    title=f"Model current and gf/W, {described}",
+                )
+            )
         if json:
             print_json({"rows": rows})
         else:

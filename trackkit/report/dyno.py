@@ -15,7 +15,9 @@
   (:func:`trackkit.dyno.thrust_trace`: ``t_s, thrust_gf, current_a, voltage_v,
   power_w, relay, flag``) with its metadata sidecar;
 * ``dyno_thrust_vs_diameter.png`` — the measured runs (mean ± sd) over the
-  model's torque-matched curves for Z = 2 and 3, with the paper's points.
+  model's torque-matched curves for Z = 2 and 3, with the paper's points;
+* ``dyno_electrics_vs_diameter.png`` — the measured current and gf/W per run
+  over the model's curves (fitted motor at the session's mean voltage).
 
 :func:`write_thrust_stand_report` does the same for an RCbenchmark export.
 """
@@ -34,6 +36,7 @@ from trackkit.dyno import RunResult, SessionResult, thrust_trace
 from trackkit.propeller import bollard_sweep
 from trackkit.report.propeller import (
     PAPER_MEASURED_GF,
+    electrics_figure,
     model_figures,
     save_figure,
     thrust_diameter_figure,
@@ -178,6 +181,29 @@ def measured_model_figure(result: SessionResult, path: Path, *, motor: Any) -> P
     return thrust_diameter_figure(path, sweeps, measured=measured, title=title)
 
 
+def measured_electrics_figure(result: SessionResult, path: Path, *, motor: Any) -> Path:
+    """Measured current and gf/W per run over the fitted motor's curves at the session's mean voltage."""
+    from trackkit.motor import DCMotor, sweep
+
+    geometry = sorted({(r.spec.pitch_ratio, r.spec.area_ratio) for r in result.runs})
+    pd_, ae = geometry[0]
+    volts = float(np.mean([r.model.voltage_v for r in result.runs]))
+    rows = sweep(
+        np.linspace(10.0, 30.0, 81),
+        motor=DCMotor.from_config(motor),
+        voltage_v=volts,
+        pitch_ratio=pd_,
+        area_ratio=ae,
+    )
+    measured = [
+        {k: d[k] for k in ("blades", "diameter_mm", "current_a", "thrust_gf_per_w")}
+        | {"label": "this session"}
+        for d in (r.to_dict() for r in result.runs)
+    ]
+    title = f"Measured vs model current and gf/W (P/D {pd_:g}, AE/A0 {ae:g}; fitted motor at {volts:.2f} V)"
+    return electrics_figure(path, rows, measured=measured, title=title)
+
+
 def session_markdown(result: SessionResult, figures: list[Path]) -> str:
     """The report text (figures linked by file name)."""
     s = result.session
@@ -237,7 +263,10 @@ def write_session_report(result: SessionResult, out_dir: str | Path, *, robot: A
 
     out = Path(out_dir)
     robot = robot if robot is not None else load_robot()
-    figures = [measured_model_figure(result, out / "dyno_thrust_vs_diameter.png", motor=robot.motor)]
+    figures = [
+        measured_model_figure(result, out / "dyno_thrust_vs_diameter.png", motor=robot.motor),
+        measured_electrics_figure(result, out / "dyno_electrics_vs_diameter.png", motor=robot.motor),
+    ]
     traces = []
     for run in result.runs:
         stem = Path(run.spec.file).stem
@@ -336,6 +365,7 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
 
 __all__ = [
     "demo_section",
+    "measured_electrics_figure",
     "measured_model_figure",
     "run_rows",
     "session_markdown",

@@ -174,6 +174,45 @@ def advance_figure(path: Path, va_m_s: np.ndarray, thrust_gf: dict[str, np.ndarr
     return save_figure(fig, path)
 
 
+def electrics_figure(
+    path: Path,
+    rows: Sequence[dict[str, Any]],
+    *,
+    measured: Sequence[dict[str, Any]] = (),
+    title: str = "Model current and thrust per watt vs diameter",
+) -> Path:
+    """The model's current and gf/W against diameter per blade count, measured points as symbols.
+
+    ``rows``: :func:`trackkit.motor.sweep` rows (``diameter_mm, blades,
+    current_a, thrust_gf_per_w``); ``measured``: rows with ``blades,
+    diameter_mm, current_a, thrust_gf_per_w`` and an optional ``label``.
+    """
+    fig = Figure(figsize=(6.4, 5.6))
+    ax_i, ax_w = fig.subplots(2, 1, sharex=True)
+    for z in sorted({int(r["blades"]) for r in rows}):
+        mine = [r for r in rows if int(r["blades"]) == z]
+        d = [r["diameter_mm"] for r in mine]
+        color = BLADE_COLORS.get(z, "k")
+        ax_i.plot(d, [r["current_a"] for r in mine], color=color, label=f"model Z={z}")
+        ax_w.plot(d, [r["thrust_gf_per_w"] for r in mine], color=color, label=f"model Z={z}")
+    for row in measured:
+        color = BLADE_COLORS.get(int(row["blades"]), "k")
+        label = f"{row.get('label', 'measured')} Z={int(row['blades'])}"
+        ax_i.plot(row["diameter_mm"], row["current_a"], "o", color=color, label=label)
+        ax_w.plot(row["diameter_mm"], row["thrust_gf_per_w"], "o", color=color, label=label)
+    for ax, name in ((ax_i, "current (A)"), (ax_w, "thrust per power (gf/W)")):
+        handles, labels = ax.get_legend_handles_labels()
+        unique = dict(zip(labels, handles, strict=True))
+        ax.legend(unique.values(), unique.keys(), fontsize=7)
+        ax.set_ylabel(name)
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+    ax_w.set_xlabel("diameter D (mm)")
+    ax_i.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
 def model_figures(
     out_dir: Path,
     *,
@@ -240,6 +279,7 @@ def _colormap(n: int) -> list[Any]:
 __all__ = [
     "PAPER_MEASURED_GF",
     "advance_figure",
+    "electrics_figure",
     "model_figures",
     "open_water_figure",
     "save_figure",
