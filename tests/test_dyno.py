@@ -370,3 +370,15 @@ def test_protocol_expectations_are_checked(tmp_path, gen):
     (tmp_path / "bad.toml").write_text('counts_per_gram = -419.37\nprotocol = "nope"\n' + run)
     with pytest.raises(InputError, match="protocol 'nope'"):
         load_session(tmp_path / "bad.toml")
+
+
+def test_session_refits_the_motor_and_warns_when_the_robot_disagrees(session_result):
+    from trackkit.config import load_robot
+
+    fit = session_result.to_dict()["motor_fit"]
+    robot = load_robot().motor
+    assert fit["kt_mNm_per_a"] == pytest.approx(robot.kt_mNm_per_a, rel=1e-3)
+    assert fit["winding_resistance_ohm"] == pytest.approx(robot.winding_resistance_ohm, rel=1e-3)
+    assert fit["runs_r"] == ["B3_D20.csv"] and fit["warnings"] == []
+    other = analyse_session(SESSION, robot=load_robot(overrides={"motor.winding_resistance_ohm": 2.0}))
+    assert other.motor_fit_warnings == ["robot [motor] winding_resistance_ohm = 2, this session fits 1.445"]

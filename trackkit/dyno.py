@@ -844,14 +844,50 @@ class RunResult:
 
 @dataclass
 class SessionResult:
-    """Every run of a session, with the calibration used."""
+    """Every run of a session, with the calibration used.
+
+    ``motor_fit`` is this session's own fit of the motor constants
+    (:func:`trackkit.motor.fit_motor`: Kt and I0 over every run, R over the
+    runs with the robot's propeller, or all of them), or None with fewer than
+    two propellers; ``robot_motor`` holds the constants the model used.
+    """
 
     session: Session
     calibration: Calibration
     runs: list[RunResult]
+    motor_fit: Any = None
+    robot_motor: Any = None
+
+    @property
+    def motor_fit_warnings(self) -> list[str]:
+        """The robot's constants more than 2 % off this session's fit (refit robot.toml from it)."""
+        if self.motor_fit is None or self.robot_motor is None:
+            return []
+        fit, used = self.motor_fit, self.robot_motor
+        pairs = (
+            ("kt_mNm_per_a", fit.kt_nm_per_a * 1e3, used.kt_mNm_per_a),
+            ("winding_resistance_ohm", fit.resistance_ohm, used.winding_resistance_ohm),
+            ("no_load_current_a", fit.no_load_current_a, used.no_load_current_a),
+        )
+        return [
+            f"robot [motor] {name} = {value:.4g}, this session fits {fitted:.4g}"
+            for name, fitted, value in pairs
+            if value is not None and abs(fitted - value) > 0.02 * max(abs(value), 0.05)
+        ]
 
     def to_dict(self) -> dict[str, Any]:
-        """``{"runs": [...], "calibration": {...}, "session": ..., "model": ...}``."""
+        """``{"runs": [...], "calibration": {...}, "session", "model", "motor_fit"}``."""
+        fit = self.motor_fit
+        motor_fit = None
+        if fit is not None:
+            motor_fit = {
+                "kt_mNm_per_a": fit.kt_nm_per_a * 1e3,
+                "winding_resistance_ohm": fit.resistance_ohm,
+                "no_load_current_a": fit.no_load_current_a,
+                "runs_kt_i0": list(fit.runs_kt),
+                "runs_r": list(fit.runs_r),
+                "warnings": self.motor_fit_warnings,
+            }
         return {
             "runs": [r.to_dict() for r in self.runs],
             "calibration": self.calibration.to_dict(),
@@ -860,6 +896,7 @@ class SessionResult:
                 "B-series torque match at J = 0 on the robot's fitted DC motor (trackkit.motor) at each "
                 "run's measured voltage; model_nominal_thrust_gf: on the paper's nominal line"
             ),
+            "motor_fit": motor_fit,
         }
 
 
@@ -917,7 +954,26 @@ def analyse(session: Session, *, robot: Any = None) -> SessionResult:
         runs.append(
             RunResult(spec, analysis, model, expected, on_s, nominal=bollard_point(prop, robot.motor))
         )
-    return SessionResult(session, calibration, runs)
+    return SessionResult(session, calibration, runs, _session_motor_fit(runs, robot), robot.motor)
+
+
+def _session_motor_fit(runs: list[RunResult], robot: Any) -> Any:
+    """This session's motor constants (:func:`trackkit.motor.fit_motor`), or None."""
+    from trackkit.motor import fit_motor
+
+    rows = [r.to_dict() for r in runs]
+    rows = [d for d in rows if all(math.isfinite(d[k]) for k in ("thrust_gf", "current_a", "voltage_v"))]
+    if len({(d["blades"], d["diameter_mm"]) for d in rows}) < 2:
+        return None
+    p = robot.propeller
+    own = (p.blades, p.diameter_mm, p.pitch_ratio, p.area_ratio)
+    mine = [
+        d["file"] for d in rows if (d["blades"], d["diameter_mm"], d["pitch_ratio"], d["area_ratio"]) == own
+    ]
+    try:
+        return fit_motor(rows, resistance_from=mine or None)
+    except InputError:
+        return None
 
 
 def analyse_file(

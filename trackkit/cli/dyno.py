@@ -97,6 +97,8 @@ def _runs(path, kind, robot, counts_per_gram, blades, diameter_mm, pitch_ratio, 
             typer.echo(f"warning: {run.spec.file}: {warning}", err=True)
         for warning in run.model_warnings:
             typer.echo(f"warning: {run.spec.file}: model: {warning}", err=True)
+    for warning in result.motor_fit_warnings:
+        typer.echo(f"warning: motor fit: {warning}", err=True)
     if json:
         print_json(result.to_dict())
         return

@@ -248,7 +248,20 @@ def session_markdown(result: SessionResult, figures: list[Path]) -> str:
         ]
     else:
         lines.append(f"Given: {cal.counts_per_gram:.6g} counts/g.")
+    fit = result.motor_fit
+    if fit is not None:
+        lines += [
+            "",
+            "## Motor constants fitted to this session",
+            "",
+            f"Kt = Ke = {fit.kt_nm_per_a * 1e3:.4g} mN·m/A and I0 = {fit.no_load_current_a:.4g} A "
+            f"(line I = I0 + Q/Kt over {', '.join(f'`{n}`' for n in fit.runs_kt)}, Q from each run's thrust "
+            f"by the B-series at J = 0); R = {fit.resistance_ohm:.4g} Ω (V − Ke ω = I R over "
+            f"{', '.join(f'`{n}`' for n in fit.runs_r)}). The model columns use the robot's "
+            "`[motor]` constants.",
+        ]
     warnings = [f"- `{r.spec.file}`: {w}" for r in result.runs for w in r.warnings]
+    warnings += [f"- motor fit: {w}" for w in result.motor_fit_warnings]
     warnings += [f"- `{r.spec.file}`: model: {w}" for r in result.runs for w in r.model_warnings]
     rejected = [f"`{r.spec.file}` {r.analysis.rejected}" for r in result.runs]
     lines += ["", "## Data quality", "", "Rejected HX711 samples: " + ", ".join(rejected) + "."]
