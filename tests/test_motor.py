@@ -264,3 +264,36 @@ def test_world_drives_both_thrusters_through_one_bus():
     assert world.thrust_bot_n == pytest.approx(want[1], rel=1e-6)
     # the bottom motor's load sags the top one's voltage: less than it gets alone
     assert world.thrust_top_n < th.thrust_n(0.0, 0.5)
+
+
+def test_current_limited_supply_folds_back_to_its_limit():
+    robot = load_robot(overrides=ELECTRIC | {"supply.current_limit_a": 5.0})
+    supply, motor = robot_drive(robot)
+    bus = Bus(supply, drive_table(robot))
+    free = Bus(robot_drive(load_robot(overrides=ELECTRIC))[0], drive_table(robot))
+    limited = bus.pair_n(0.0, 1.0, 0.0, 1.0)
+    unlimited = free.pair_n(0.0, 1.0, 0.0, 1.0)
+    assert bus.current_limited and not free.current_limited
+    supply_current = sum(bus.currents_a) + supply.logic_power_w / bus.voltage_v
+    assert supply_current == pytest.approx(5.0, abs=0.01)
+    assert bus.voltage_v < free.voltage_v and limited[0] < unlimited[0]
+    # at 24 % the load stays under the limit: constant voltage, the same as without a limit
+    assert bus.pair_n(0.0, 0.24, 0.0, 0.24) == pytest.approx(free.pair_n(0.0, 0.24, 0.0, 0.24), rel=1e-6)
+    assert not bus.current_limited
+    with pytest.raises(InputError, match="current_limit_a"):
+        load_robot(overrides={"supply.current_limit_a": 0.0})
+
+
+def test_real_bench_supply_is_constant_voltage_then_current_limited():
+    """RCbenchmark 1520 log at 11.1 V: a stiff source up to ~10.4 A, then a current limit (CC fold-back)."""
+    from trackkit.io.dyno import read_rcbenchmark
+
+    d = read_rcbenchmark(shared_file("realdata", "dyno", "rcb1520_strawson_a1_11.csv")).data
+    i, v = d["current_a"].to_numpy(), d["voltage_v"].to_numpy()
+    cc = i > 0.99 * i.max()
+    assert cc.sum() == 2  # the last two steps (1905 and 2000 us)
+    slope, v0 = np.polyfit(i[~cc], v[~cc], 1)
+    assert np.max(np.abs(v0 + slope * i[~cc] - v[~cc])) < 0.05  # one source resistance explains the sag
+    assert 0.0 < -slope < 0.05  # ~0.03 ohm of source and leads
+    # at the limit: the current holds within 1 % while the voltage falls by more than 1 V
+    assert np.ptp(i[cc]) < 0.01 * i.max() and np.ptp(v[cc]) > 1.0

@@ -143,10 +143,13 @@ class Supply:
     switch_resistance_ohm: float = 0.016
     logic_power_w: float = 0.5
     pwm_hz: float = 20000.0
+    current_limit_a: float | None = None
 
     def check(self) -> str | None:
         if not (self.voltage_v > 0 and self.capacitor_uf > 0 and self.pwm_hz > 0):
             return "expected positive voltage_v, capacitor_uf and pwm_hz"
+        if self.current_limit_a is not None and not self.current_limit_a > 0:
+            return f"expected a positive current_limit_a, found {self.current_limit_a}"
         if self.switch_resistance_ohm < 0 or self.logic_power_w < 0:
             return "expected non-negative switch_resistance_ohm and logic_power_w"
         return None

@@ -480,6 +480,10 @@ COPPER_30AWG_OHM_PER_M = 0.3386
 class Supply:
     """The supply, the tether's loop resistance, the bulk capacitor and the logic's load.
 
+    A laboratory supply is constant-voltage up to ``current_limit_a`` (None: no
+    limit), then constant-current: its voltage folds back (see the real
+    RCbenchmark 1520 log in tests/test_motor.py).
+
     Examples
     --------
     >>> s = Supply(voltage_v=16.0, tether_resistance_ohm=0.677, capacitor_uf=1000.0)
@@ -492,6 +496,7 @@ class Supply:
     capacitor_uf: float = 1000.0
     logic_power_w: float = 0.0
     pwm_hz: float = 20000.0
+    current_limit_a: float | None = None
 
     def __post_init__(self) -> None:
         if not (self.voltage_v > 0 and self.tether_resistance_ohm >= 0 and self.capacitor_uf > 0):
@@ -499,6 +504,8 @@ class Supply:
                 f"supply: expected voltage_v > 0, tether resistance >= 0, capacitor_uf > 0, found "
                 f"{self.voltage_v!r}, {self.tether_resistance_ohm!r}, {self.capacitor_uf!r}"
             )
+        if self.current_limit_a is not None and not self.current_limit_a > 0:
+            raise InputError(f"supply: expected a positive current_limit_a, found {self.current_limit_a!r}")
 
     @classmethod
     def from_robot(cls, robot: Any) -> Supply:
@@ -510,6 +517,7 @@ class Supply:
             capacitor_uf=s.capacitor_uf,
             logic_power_w=s.logic_power_w,
             pwm_hz=s.pwm_hz,
+            current_limit_a=s.current_limit_a,
         )
 
     @property
@@ -657,56 +665,39 @@ class Bus:
         self.supply, self.table = supply, table
         self.voltage_v = supply.voltage_v
         self.currents_a: tuple[float, ...] = ()
+        self.current_limited = False
         self._tol, self._max_iter = tolerance_v, max_iter
 
     def thrusts_n(self, advance_speeds_m_s: Sequence[float], duties: Sequence[float]) -> tuple[float, ...]:
-        """Thrust (N) of each thruster at its advance speed and duty (0..1) on the shared bus.
+        """Thrust (N) of each of one or two thrusters at its advance speed and duty (0..1) on the bus.
 
         After the call, :attr:`voltage_v` is the bus voltage and :attr:`currents_a`
         the armature currents (the bus supplies ``d_k I_k`` to motor k).
         """
-        vs, rt = self.supply.voltage_v, self.supply.tether_resistance_ohm
-        p_logic = self.supply.logic_power_w
-        lookup = self.table.lookup
         pairs = [(float(va), float(d)) for va, d in zip(advance_speeds_m_s, duties, strict=True)]
-        v = self.voltage_v
-        points: list[tuple[float, float, float, float] | None] = []
-        for _ in range(self._max_iter):
-            load, dload = p_logic / v, -p_logic / (v * v)
-            points = []
-            for va, d in pairs:
-                p = lookup(d * v, va) if d > 0.0 else None
-                if p is not None:
-                    load += d * p[1]
-                    dload += d * d * p[3]
-                points.append(p)
-            step = (v - vs + rt * load) / (1.0 + rt * dload)
-            v -= step
-            if -self._tol < step < self._tol:
-                break
-        # the last step is below the tolerance: correct each point linearly instead of a new lookup
-        thrusts, currents = [], []
-        for (_, d), p in zip(pairs, points, strict=True):
-            if p is None:
-                thrusts.append(0.0)
-                currents.append(0.0)
-            else:
-                thrusts.append(p[0] - p[2] * d * step)
-                currents.append(p[1] - p[3] * d * step)
-        self.voltage_v = v
-        self.currents_a = tuple(currents)
-        return tuple(thrusts)
+        if not 1 <= len(pairs) <= 2:
+            raise InputError(f"bus: expected one or two thrusters, found {len(pairs)}")
+        if len(pairs) == 1:
+            top = self.pair_n(pairs[0][0], pairs[0][1], 0.0, 0.0)[0]
+            self.currents_a = self.currents_a[:1]
+            return (top,)
+        return self.pair_n(pairs[0][0], pairs[0][1], pairs[1][0], pairs[1][1])
 
     def pair_n(self, va_top: float, d_top: float, va_bot: float, d_bot: float) -> tuple[float, float]:
-        """:meth:`thrusts_n` for the two thrusters, unrolled (the simulator's call, twice cheaper)."""
-        vs, rt = self.supply.voltage_v, self.supply.tether_resistance_ohm
-        p_logic = self.supply.logic_power_w
+        """Thrust (N) of the two thrusters on the shared bus (the simulator's call, once per physics step).
+
+        Newton on ``V − V_s + R_t load(V) = 0`` (constant voltage); when the
+        load then exceeds the supply's ``current_limit_a``, Newton on
+        ``load(V) = I_lim`` (constant current: the supply's voltage folds back).
+        """
+        supply = self.supply
+        vs, rt, p_logic = supply.voltage_v, supply.tether_resistance_ohm, supply.logic_power_w
         lookup = self.table.lookup
-        v = self.voltage_v
         tol = self._tol
         p1 = p2 = (0.0, 0.0, 0.0, 0.0)
-        step = 0.0
-        for _ in range(self._max_iter):
+
+        def evaluate(v: float) -> tuple[float, float]:
+            nonlocal p1, p2
             load, dload = p_logic / v, -p_logic / (v * v)
             if d_top > 0.0:
                 p1 = lookup(d_top * v, va_top)
@@ -716,11 +707,29 @@ class Bus:
                 p2 = lookup(d_bot * v, va_bot)
                 load += d_bot * p2[1]
                 dload += d_bot * d_bot * p2[3]
+            return load, dload
+
+        v = self.voltage_v
+        step = 0.0
+        load = 0.0
+        for _ in range(self._max_iter):
+            load, dload = evaluate(v)
             step = (v - vs + rt * load) / (1.0 + rt * dload)
             v -= step
             if -tol < step < tol:
                 break
+        limit = supply.current_limit_a
+        self.current_limited = limit is not None and load > limit
+        if self.current_limited:
+            for _ in range(self._max_iter):
+                load, dload = evaluate(v)
+                step = (load - limit) / dload if dload > 1e-9 else 0.0
+                step = min(step, 0.5 * v)  # keep the bus positive
+                v -= step
+                if -tol < step < tol:
+                    break
         self.voltage_v = v
+        # the last step is below the tolerance: correct each point linearly instead of a new lookup
         t1 = p1[0] - p1[2] * d_top * step if d_top > 0.0 else 0.0
         t2 = p2[0] - p2[2] * d_bot * step if d_bot > 0.0 else 0.0
         i1 = p1[1] - p1[3] * d_top * step if d_top > 0.0 else 0.0
