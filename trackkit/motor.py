@@ -20,8 +20,9 @@ MOSFET PWM (averaging)
     voltage is ``d V_bus`` (the diode drop in the off-time is neglected) and the
     bus supplies the mean current ``d I``. The current cannot reverse (no
     regeneration): when the back-EMF exceeds ``d V_bus`` the motor coasts and the
-    propeller freewheels. Discontinuous conduction (small duty, light load)
-    would raise the mean voltage toward the back-EMF; the model ignores it.
+    propeller freewheels (the winding then draws ``(V − K_e ω)/R`` clipped to
+    ``0..I_0``). Discontinuous conduction (small duty, light load) would raise
+    the mean voltage toward the back-EMF; the model ignores it.
 Supply and tether (:class:`Supply`, robot ``[supply]`` and ``[tether]``)
     A laboratory supply (paper: 12–20 V) feeds the robot through the tether's
     two conductors (loop resistance ``2 L r`` with ``r`` per metre of one
@@ -30,7 +31,10 @@ Supply and tether (:class:`Supply`, robot ``[supply]`` and ``[tether]``)
     constant with the tether, ``R_t C`` (≈ 0.7 ms), is far below the 10 ms loop
     tick, so the bus is quasi-static: ``V_bus = V_s − R_t (Σ d_k I_k + P_logic /
     V_bus)``, the two motors sagging it together (:class:`Bus`). The capacitor
-    only smooths the PWM ripple (:meth:`Supply.ripple_v`).
+    only smooths the PWM ripple (:meth:`Supply.ripple_v`). An optional current
+    limit turns the supply constant-current above it.
+Calibration (:func:`fit_motor`) and the simulator's table (:class:`DriveTable`)
+    See their docstrings and ``docs/dyno.md`` ("Motor electrics").
 
 Examples
 --------
