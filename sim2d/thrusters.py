@@ -72,6 +72,8 @@ class ElectricThrusters:
     def __init__(self, robot: Robot, *, table: DriveTable | None = None):
         self.supply = robot_drive(robot)[0]
         self.table = table if table is not None else drive_table(robot)
+        self._last_key: tuple[float, float] | None = None
+        self._last = (0.0, 0.0, 0.0)
 
     def bus(self) -> Bus:
         """A fresh bus (its Newton solve warm-starts from its own last call)."""
@@ -81,11 +83,18 @@ class ElectricThrusters:
         """The two thrusters on one fresh shared bus (one per simulation, for determinism)."""
         return self.bus().pair_n
 
-    def _alone(self, advance_speed_m_s: float, duty: float) -> tuple[float, float]:
-        """Thrust and mean armature voltage of one thruster alone on the bus."""
-        bus = self.bus()
-        thrust, _ = bus.pair_n(advance_speed_m_s, duty, 0.0, 0.0)
-        return thrust, duty * bus.voltage_v
+    def _alone(self, advance_speed_m_s: float, duty: float) -> tuple[float, float, float]:
+        """Thrust, mean armature voltage and current of one thruster alone on a fresh bus.
+
+        The last call is remembered (``thrust_n`` then ``torque_nm`` at the same
+        point solve once); a fresh bus each time keeps the result a pure function.
+        """
+        key = (advance_speed_m_s, duty)
+        if key != self._last_key:
+            bus = self.bus()
+            thrust, _ = bus.pair_n(advance_speed_m_s, duty, 0.0, 0.0)
+            self._last_key, self._last = key, (thrust, duty * bus.voltage_v, bus.currents_a[0])
+        return self._last
 
     def thrust_n(self, advance_speed_m_s: float, duty: float) -> float:
         """Thrust in newtons (one thruster alone on the bus)."""
@@ -101,9 +110,7 @@ class ElectricThrusters:
 
     def current_a(self, advance_speed_m_s: float, duty: float) -> float:
         """Armature current in A (alone on the bus; the bus supplies ``duty`` times it)."""
-        bus = self.bus()
-        bus.pair_n(advance_speed_m_s, duty, 0.0, 0.0)
-        return bus.currents_a[0]
+        return self._alone(advance_speed_m_s, duty)[2]
 
     @property
     def motor_slope_nm_s(self) -> float:
