@@ -12,8 +12,9 @@ from trackkit.io.dyno import detect_format, read_rcbenchmark
 RCB = {
     # file: (rows, step_averaged, sweeps, thrust max gf, current max A, voltage max V)
     "rcb_StepsTest_2020-05-22_102946.csv": (21, True, 1, 48.5, 2.67, 7.85),
-    "rcb_StepsTest202306052008_2023-06-05_200852.csv": (26, True, 2, 26.6, 3.41, 4.04),
-    "rcb_StepsTest20230624_2023-06-24_190243.csv": (101, False, 1, 37.9, 5.03, 4.16),
+    # (thrust tared on the 1000 us steps: +1.08/+0.57 gf and -0.16 gf on the two 2023 files)
+    "rcb_StepsTest202306052008_2023-06-05_200852.csv": (26, True, 2, 27.2, 3.41, 4.04),
+    "rcb_StepsTest20230624_2023-06-24_190243.csv": (101, False, 1, 37.8, 5.03, 4.16),
     "rcb1520_strawson_a1_11.csv": (11, True, 1, 415.8, 10.97, 11.09),
 }
 
@@ -74,3 +75,31 @@ def test_rcbenchmark_1520_thrust_drops_as_the_voltage_sags():
     thrust = [r["thrust_gf"] for r in s["steps"]]
     assert s["esc_us_at_max"] < 2000 and thrust[-1] < max(thrust)
     assert s["voltage_v_min"] < s["voltage_v_max"] - 2
+
+
+@pytest.mark.parametrize(
+    ("name", "tares_gf"),
+    [
+        ("rcb_StepsTest202306052008_2023-06-05_200852.csv", [-1.078, -0.569]),
+        ("rcb_StepsTest20230624_2023-06-24_190243.csv", [0.157]),
+        ("rcb_StepsTest_2020-05-22_102946.csv", None),
+        ("rcb1520_strawson_a1_11.csv", None),
+    ],
+)
+def test_rcbenchmark_thrust_and_torque_are_tared_on_the_motor_off_steps(name, tares_gf):
+    trial = read_rcbenchmark(shared_file("realdata", "dyno", name))
+    d, tare = trial.data, trial.meta.extra["tare"]
+    raw = d["thrust_raw_gf"].to_numpy()
+    if tares_gf is None:  # no 1000 us step in the file: kept as recorded, and said so
+        assert tare["applied"] is False and "untared" in tare["warning"]
+        np.testing.assert_array_equal(d["thrust_gf"].to_numpy(), raw)
+        return
+    assert tare["applied"] is True
+    assert [round(s["thrust_gf"], 3) for s in tare["steps"]] == tares_gf
+    off = d["esc_us"].to_numpy() <= 1000
+    np.testing.assert_allclose(d.loc[off, ["thrust_gf", "torque_nm"]].to_numpy(), 0.0, atol=1e-12)
+    # each row is tared by the latest motor-off step at or before it
+    owner = np.searchsorted([s["row"] for s in tare["steps"]], np.arange(len(d)), side="right") - 1
+    expected = raw - np.array([s["thrust_gf"] for s in tare["steps"]])[owner]
+    np.testing.assert_allclose(d["thrust_gf"].to_numpy(), expected)
+    assert thrust_stand_summary(trial)["tare"] == tare

@@ -918,7 +918,8 @@ def thrust_stand_summary(trial: Trial) -> dict[str, Any]:
     0.5 s). A *sweep* starts wherever the ESC signal drops by more than 50 µs.
     ``steps`` has one row per (sweep, ESC value), robust means over its rows.
     ``repeat_spread_pct`` is, over ESC values present in more than one sweep
-    with thrust above 5 gf, the largest (max − min) / mean thrust.
+    with thrust above 5 gf, the largest (max − min) / mean thrust. ``tare`` is
+    the reader's motor-off tare report (:func:`trackkit.io.dyno.tare_motor_off`).
 
     Examples
     --------
@@ -973,6 +974,7 @@ def thrust_stand_summary(trial: Trial) -> dict[str, Any]:
         "step_averaged": step_averaged,
         "sweeps": int(sweep.max() + 1) if len(sweep) else 0,
         "time_repaired_rows": list(trial.meta.extra.get("time_repaired_rows", [])),
+        "tare": trial.meta.extra.get("tare", {"applied": False, "warning": "not read by read_rcbenchmark"}),
         "thrust_gf_max": float(np.nanmax(thrust)),
         "current_a_max": float(np.nanmax(current)),
         "voltage_v_min": float(np.nanmin(voltage)),

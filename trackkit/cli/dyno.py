@@ -116,6 +116,8 @@ def _thrust_stand(path, json, out):
     from trackkit.report.tables import text_table
 
     summary = thrust_stand_summary(read_rcbenchmark(path))
+    if not summary["tare"].get("applied"):
+        typer.echo(f"warning: {path}: {summary['tare'].get('warning', 'untared')}", err=True)
     files = write_thrust_stand_report(summary, out) if out is not None else []
     if json:
         print_json(summary)

@@ -21,6 +21,21 @@ RCbenchmark / Tyto export (:func:`read_rcbenchmark`)
     stays in ``t_recorded_s`` and the repaired rows are listed in
     ``meta.extra["time_repaired_rows"]``.
 
+    **Tare** (:func:`tare_motor_off`): the stand's load cells are not zeroed
+    by the export (the 1000 µs steps of the real 2023 files read −1.08 and
+    −0.57 gf). A *motor-off step* is a run of consecutive rows whose ESC
+    signal is at most :data:`MOTOR_OFF_US` (1000 µs); its tare is the median
+    thrust (and torque) over those rows. Every row is tared by the latest
+    motor-off step at or before it (rows before the first one by the first
+    one), so each sweep that starts from motor-off is zeroed by its own start
+    and drift between sweeps is removed. ``thrust_gf`` and ``torque_nm`` are
+    the tared values; the recorded ones stay in ``thrust_raw_gf`` and
+    ``torque_raw_nm``; ``meta.extra["tare"]`` reports the rule, whether it
+    was applied and each motor-off step (row, rows, time, thrust, torque).
+    Without a motor-off step the values are kept as recorded and
+    ``tare["applied"]`` is false with a ``warning``. The exported efficiency
+    and mechanical-power columns are kept as recorded (untared).
+
 HX711 calibration readings (:func:`read_calibration_readings`)
     A CSV whose header row is the known mass of each column in grams and
     whose columns hold raw counts read with that mass on the cell (columns may
@@ -86,6 +101,12 @@ RCB_COLUMNS: dict[str, str] = {
     "app message": "app_message",
 }
 RCB_REQUIRED = ("time (s)", "thrust (gf)")
+
+MOTOR_OFF_US = 1000.0
+"""ESC signal (µs) at or below which the motor is off: the rows the thrust and torque are tared on."""
+
+#: Load-cell columns tared on the motor-off steps -> the column keeping the recorded value.
+TARED_COLUMNS = {"thrust_gf": "thrust_raw_gf", "torque_nm": "torque_raw_nm"}
 
 
 def read_bench_log(path: str | Path) -> Trial:
@@ -201,6 +222,7 @@ def read_rcbenchmark(path: str | Path) -> Trial:
         raise InputError(f"{path}: expected a time in every row, found none at row {row + 2}")
     t_s, repaired = repair_time(t_rec)
     data = pd.DataFrame({"t_s": t_s, **out})
+    data, tare = tare_motor_off(data)
     dt = np.diff(t_rec)
     positive = dt[dt > 0]
     rate = float(1.0 / np.median(positive)) if len(positive) else None
@@ -208,6 +230,7 @@ def read_rcbenchmark(path: str | Path) -> Trial:
         "format": "rcbenchmark",
         "time_repaired_rows": repaired,
         "columns_original": [str(c) for c in frame.columns],
+        "tare": tare,
     }
     if messages:
         extra["app_messages"] = messages
@@ -221,6 +244,58 @@ def read_rcbenchmark(path: str | Path) -> Trial:
         ],
         extra=extra,
     )
+
+
+def tare_motor_off(data: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, object]]:
+    """Tare thrust and torque on the motor-off (ESC ≤ 1000 µs) steps (rule in the module docstring).
+
+    Returns the frame with tared ``thrust_gf``/``torque_nm`` (recorded values in
+    ``thrust_raw_gf``/``torque_raw_nm``, also when nothing could be tared) and
+    the tare report.
+
+    Examples
+    --------
+    >>> d = pd.DataFrame({"t_s": [0.0, 4.0, 8.0, 12.0, 16.0], "esc_us": [1000, 1500, 1000, 1000, 1500],
+    ...                   "thrust_gf": [-1.0, 20.0, -0.4, -0.6, 21.0]})
+    >>> tared, tare = tare_motor_off(d)
+    >>> tared["thrust_gf"].round(3).tolist(), [p["thrust_gf"] for p in tare["steps"]]
+    ([0.0, 21.0, 0.1, -0.1, 21.5], [-1.0, -0.5])
+    """
+    rule = (
+        f"thrust and torque minus the median over the latest motor-off step (consecutive rows with the "
+        f"ESC signal <= {MOTOR_OFF_US:g} us) at or before each row; rows before the first one use the first"
+    )
+    present = [c for c in TARED_COLUMNS if c in data.columns]
+    esc = data["esc_us"].to_numpy(float) if "esc_us" in data.columns else np.full(len(data), np.nan)
+    off = esc <= MOTOR_OFF_US
+    starts = np.flatnonzero(off & ~np.r_[False, off[:-1]])
+    out = data.copy()
+    for c in present:  # the recorded values, whether tared or not
+        out.insert(out.columns.get_loc(c) + 1, TARED_COLUMNS[c], data[c].to_numpy(float))
+    if not present or not len(starts):
+        why = "no ESC signal column" if "esc_us" not in data.columns else "no motor-off (<= 1000 us) step"
+        return out, {
+            "applied": False,
+            "rule": rule,
+            "steps": [],
+            "warning": f"{why}: thrust and torque are as recorded (untared)",
+        }
+    steps: list[dict[str, object]] = []
+    owner = np.zeros(len(data), dtype=int)  # index into starts of the step that tares each row
+    owner[:] = np.clip(np.searchsorted(starts, np.arange(len(data)), side="right") - 1, 0, None)
+    for s in starts.tolist():
+        e = s
+        while e + 1 < len(off) and off[e + 1]:
+            e += 1
+        step: dict[str, object] = {"row": s, "rows": e - s + 1, "t_s": float(data["t_s"].iloc[s])}
+        for c in present:
+            step[c] = float(np.nanmedian(data[c].to_numpy(float)[s : e + 1]))
+        steps.append(step)
+    for c in present:
+        raw = data[c].to_numpy(float)
+        offsets = np.array([float(step[c]) for step in steps])
+        out[c] = raw - offsets[owner]
+    return out, {"applied": True, "rule": rule, "steps": steps}
 
 
 def repair_time(t_recorded_s: np.ndarray, *, step_s: float = 1e-6) -> tuple[np.ndarray, list[int]]:
@@ -328,4 +403,7 @@ __all__ = [
     "read_calibration_readings",
     "read_rcbenchmark",
     "repair_time",
+    "tare_motor_off",
+    "MOTOR_OFF_US",
+    "TARED_COLUMNS",
 ]
