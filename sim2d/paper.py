@@ -20,8 +20,9 @@ point and the instant its figure refers to:
 * **Sine RMSE**: pivot, worst case over 0.2–0.33 Hz (published: within 11 % of
   the amplitude) and at 1 Hz (30 %); free swimming A10 at 0.5 and 1 Hz
   (1.47 and 4.15 deg, measured with the earlier hull).
-* **Taps** (``taps``): per tap the largest ``|θ̂ − θ̂(before the tap)|`` within
-  1 s, mean over the three taps. The tap impulse is not in the paper: the
+* **Taps** (``taps``): per scheduled tap the largest ``|θ̂ − θ̂ resting before
+  the tap|`` until the next tap (``trackkit taps``' definition,
+  :mod:`trackkit.analysis.taps`), mean over the three taps. The tap impulse is not in the paper: the
   protocol's 1.75 mN·m × 10 ms was calibrated once so the *uncontrolled* swing is
   the published ±12°; the *controlled* ±3° is then a prediction.
 * **Tank water exit** (``water_exit``, 65° from rest): CoM apex above the
@@ -58,39 +59,39 @@ from sim2d.runner import SimResult, simulate
 from sim2d.sweep import load_run
 from trackkit.errors import InputError
 
-REACH_BAND = 0.05
-
 
 def _pct(sim: float, published: float) -> float:
     return 100.0 * (sim - published) / published if published else float("nan")
 
 
 def reach_time_s(result: SimResult, phase: str = "PITCH_UP") -> float:
-    """Seconds from the start of ``phase`` to the first estimate within 5 % of the step of its target."""
+    """Seconds from the command's step at the start of ``phase`` to the estimate's first entry into ±5 %.
+
+    The ``reach_time_s`` of :func:`trackkit.analysis.step.step_metrics` on the
+    simulated telemetry from ``PRE_S`` before the phase (NaN if never reached).
+    """
+    from trackkit.analysis.step import PRE_S, step_metrics
+    from trackkit.io.telemetry import telemetry_trial
+
     tel = result.telemetry
-    t = tel["t_ms"].to_numpy() / 1000.0
-    est = tel["pitch_est"].to_numpy()
     start = next(s for n, s in result.events["phases"] if n == phase)
-    target = result.protocol.find_phase(phase).pitch_target_deg
-    k0 = int(np.searchsorted(t, start - 1e-9))
-    y0 = float(est[k0])
-    band = REACH_BAND * abs(target - y0)
-    inside = np.flatnonzero(np.abs(est[k0:] - target) <= band)
-    return float(t[k0 + inside[0]] - start) if len(inside) else float("nan")
+    keep = tel["t_ms"].to_numpy() / 1000.0 >= start - PRE_S - 1e-9
+    reach = step_metrics(telemetry_trial(tel[keep].reset_index(drop=True), result.robot))["reach_time_s"]
+    return float("nan") if reach is None else float(reach)
 
 
-def tap_excursions_deg(result: SimResult, phase: str = "HOLD", window_s: float = 1.0) -> list[float]:
-    """Per tap: the largest ``|θ̂ − θ̂(sample before the tap)|`` within ``window_s`` after it."""
-    tel = result.telemetry
-    t = tel["t_ms"].to_numpy() / 1000.0
-    est = tel["pitch_est"].to_numpy()
-    start = next(s for n, s in result.events["phases"] if n == phase)
-    out = []
-    for tap in result.protocol.find_phase(phase).tap_times_s:
-        i0 = int(np.searchsorted(t, start + tap))
-        i1 = int(np.searchsorted(t, start + tap + window_s))
-        out.append(float(np.abs(est[i0:i1] - est[i0 - 1]).max()))
-    return out
+def tap_excursions_deg(result: SimResult) -> list[float]:
+    """Per scheduled tap, ``max_excursion_deg`` of :func:`trackkit.analysis.taps.tap_metrics`.
+
+    The definition of ``trackkit taps``: the largest ``|θ̂ − pre-tap resting θ̂|``
+    until the next tap or the end of the tap phase, on the simulated telemetry
+    with the run's protocol.
+    """
+    from trackkit.analysis.taps import tap_metrics
+    from trackkit.io.telemetry import telemetry_trial
+
+    trial = telemetry_trial(result.telemetry, result.robot)
+    return tap_metrics(trial, protocol=result.protocol)["max_excursion_deg"]
 
 
 def paper_table(
@@ -210,12 +211,12 @@ def paper_table(
     unc, ctl = float(np.mean(taps["uncontrolled"])), float(np.mean(taps["controlled"]))
     row(
         "tap swing uncontrolled (deg)", 12.0, unc, _pct(unc, 12.0),
-        "estimate, max |change| within 1 s of each tap, mean of 3 (tap impulse calibrated here)",
+        "estimate, max |change from pre-tap rest| to the next tap, mean of 3 (tap impulse calibrated here)",
         "taps/uncontrolled", kind="calibration",
     )  # fmt: skip
     row(
         "tap excursion controlled (deg)", 3.0, ctl, _pct(ctl, 3.0),
-        "estimate, max |change| within 1 s of each tap, mean of 3 (prediction)", "taps/controlled",
+        "estimate, max |change from pre-tap rest| to the next tap, mean of 3 (prediction)", "taps/controlled",
     )  # fmt: skip
 
     exit_ = run("water_exit")

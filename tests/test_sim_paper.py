@@ -1,6 +1,7 @@
 """The paper-reproduction table and the demo section of sim2d."""
 
 import json
+import math
 
 import pytest
 
@@ -52,7 +53,7 @@ def test_reach_time_matches_the_estimate_trace():
     reach = reach_time_s(res)
     tel = res.telemetry
     t = tel["t_ms"].to_numpy() / 1000
-    k = int(round((1.0 + reach) * 100))
+    k = int(math.ceil((1.0 + reach) * 100 - 1e-9))  # the first sample at or after the interpolated entry
     assert abs(tel["pitch_est"].iloc[k] - 30.0) <= 0.05 * 30 + 1e-9
     assert (abs(tel["pitch_est"][(t >= 1.0) & (t < 1.0 + reach - 1e-9)] - 30.0) > 0.05 * 29.5).all()
 

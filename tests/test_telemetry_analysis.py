@@ -97,25 +97,35 @@ def test_taps_times_excursions_and_recovery(name):
     for found, true in zip(m["tap_times_s"], truth["tap_times_s"], strict=True):
         assert abs(found - true) <= step  # to one sample
     assert m["schedule"]["all_matched"]
-    for found, true in zip(m["max_excursion_deg"], truth["max_excursion_deg"], strict=True):
+    # the truth is |plant pitch - 0 (the command)|; the excursion is measured from the pre-tap rest r,
+    # so max|θ - r| lies within max|θ| ± |r| (equal for the first tap, from rest at 0)
+    for i, (found, true, rest) in enumerate(
+        zip(m["max_excursion_deg"], truth["max_excursion_deg"], m["rest_deg"], strict=True)
+    ):
         # sampled at ~70 Hz, the log's peak can miss the plant's by 1 - cos(ω dt / 2) (< 3 %)
-        assert found == pytest.approx(true, abs=0.05 + 0.03 * true)
+        slack = 0.05 + 0.03 * true + (abs(rest) if i else 0.05)
+        assert abs(found - true) <= slack, (i, found, true, rest)
     for found, true in zip(m["recovery_s"], truth["recovery_s"], strict=True):
         if truth["case"] == "controlled":
             assert found is not None and abs(found - true) < 0.05
         else:
-            # still ringing at the next tap: the sampled answer is null or within the last half-period
-            assert found is None or found > 1.5
+            # still ringing at the next tap (ζ = 0.05): never 0.3 s inside the band, so no recovery
+            assert found is None
 
 
 def test_taps_reduction_factor_against_the_uncontrolled_baseline():
     ctl = read_telemetry(DATA / "taps_controlled.csv")
     unc = read_telemetry(DATA / "taps_uncontrolled.csv")
     m = tap_metrics(ctl, baseline=unc)
-    expected = max(TRUTH["taps_uncontrolled.csv"]["max_excursion_deg"]) / max(
-        TRUTH["taps_controlled.csv"]["max_excursion_deg"]
+    # each excursion is within the plant truth (from 0) ± the pre-tap rest (see above)
+    unc_true, ctl_true = (TRUTH[f"taps_{c}.csv"]["max_excursion_deg"] for c in ("uncontrolled", "controlled"))
+    unc_rest, ctl_rest = (np.abs(x["rest_deg"]) for x in (m["baseline"], m))
+    lo = max(np.array(unc_true) - unc_rest) / max(np.array(ctl_true) + ctl_rest + 0.05)
+    hi = max(np.array(unc_true) + unc_rest) / max(np.array(ctl_true) - ctl_rest - 0.05)
+    assert 0.98 * lo <= m["reduction_factor"] <= 1.02 * hi
+    assert m["reduction_factor"] == pytest.approx(
+        max(m["baseline"]["max_excursion_deg"]) / max(m["max_excursion_deg"])
     )
-    assert m["reduction_factor"] == pytest.approx(expected, rel=0.02)
     assert m["reduction_factor"] > 3.0
 
 

@@ -20,13 +20,38 @@ Definitions (issue 3):
   is matched to the nearest planned one (``schedule.offsets_s``); detections
   more than ``match_s`` (0.1 s) from any planned tap are listed as
   ``unscheduled_s``, planned taps without a detection as ``missed_s``.
-* **Per tap**, over ``[tap, next tap)`` (or to the end):
-  ``max_excursion_deg`` = max ``|pitch_est - pitch_ref|``; ``recovery_s`` =
-  time from the tap to the first sample after the last one outside the
-  ``±band_deg`` band (0 when no sample leaves the band; null when the last
-  sample of the interval is still outside, i.e. it never recovers).
-* ``reduction_factor`` (with a baseline) = the baseline's largest per-tap
-  excursion / this log's largest per-tap excursion.
+* **Counted taps** (issue 13): with a protocol only the scheduled (matched)
+  taps are counted in ``tap_times_s``, ``max_excursion_deg``, ``recovery_s``
+  and ``reduction_factor``; the unscheduled ones are measured the same way and
+  listed apart under ``unscheduled`` (same three keys). Without a protocol
+  every detected tap counts.
+* **Per tap** (issue 13), over the interval from the tap to the next detected
+  tap (scheduled or not: an extra knock ends the response to the previous
+  one), the end of the tap's phase, or the end of the log, whichever is first:
+
+  - ``rest_deg``: the **pre-tap resting value**, the median ``pitch_est``
+    over the ``rest_s`` (0.1 s) up to and including the tap sample (after the
+    previous tap). Never ``pitch_ref``: a body resting away from its
+    reference (the uncontrolled pivot at its 22.4° static tilt) swings about
+    where it rests. 0.1 s is ten samples at the robot's 100 Hz log (robust to
+    one bad sample) and short against the pivot's swing period, so a response
+    still ringing from an earlier tap is not averaged away.
+    ``rest_spread_deg`` is the range of ``pitch_est`` over that window: more
+    than ``band_deg`` means the body was not at rest, and the tap gets a
+    ``warnings`` entry (its figures are relative to a moving start).
+  - ``max_excursion_deg`` = max ``|pitch_est - rest_deg|`` over the interval.
+  - ``recovery_s``: time from the tap to the last entry into ``rest_deg ±
+    band_deg`` (the band edge crossing after the last sample outside,
+    interpolated between samples as in :func:`trackkit.analysis.step.band_times`),
+    counted only if the response then stays inside for at least ``hold_s``
+    (0.3 s) before the interval ends; 0 when it never leaves the band; null
+    otherwise (a response still ringing at the next tap, whose passages
+    through the band are shorter than the hold, has no recovery time).
+* ``reduction_factor`` (with a baseline) = the baseline's largest counted
+  per-tap excursion / this log's largest.
+
+``sim paper`` measures its tap rows with :func:`tap_metrics` too
+(:func:`sim2d.paper.tap_excursions_deg`), so the two share this definition.
 """
 
 from __future__ import annotations
@@ -35,16 +60,30 @@ from typing import Any
 
 import numpy as np
 
+from trackkit.analysis.step import band_times
 from trackkit.config import Protocol
 from trackkit.errors import InputError
 from trackkit.trial import Trial
 
+REST_S = 0.1
+"""Pre-tap window (s) whose median pitch is the resting value."""
+HOLD_S = 0.3
+"""Time (s) the response must stay inside the band for a recovery to count."""
+
 DEFINITIONS = {
-    "tap_times_s": "last sample before the rate jump at the onset of each gyro spike (t_s of the log)",
-    "max_excursion_deg": "per tap, max |pitch_est - pitch_ref| from the tap to the next tap (or the end)",
-    "recovery_s": "per tap, time from the tap to the first sample after the last one outside ±band_deg "
-    "before the next tap; 0 if never outside, null if still outside at the end of the interval",
-    "reduction_factor": "baseline's largest per-tap max_excursion_deg / this log's largest",
+    "tap_times_s": "last sample before the rate jump at the onset of each gyro spike (t_s of the log); "
+    "with a protocol only the scheduled (matched) taps, the others under 'unscheduled'",
+    "interval": "from the tap to the next detected tap, the end of the tap's phase or the end of the log, "
+    "whichever is first",
+    "rest_deg": "per tap, median pitch_est over the rest_s up to and including the tap sample (the pre-tap "
+    "resting value; never pitch_ref)",
+    "rest_spread_deg": "per tap, max - min pitch_est over the rest window; above band_deg the tap is "
+    "warned about (not at rest before it)",
+    "max_excursion_deg": "per tap, max |pitch_est - rest_deg| over the interval",
+    "recovery_s": "per tap, time from the tap to the last entry into rest_deg ± band_deg (crossing "
+    "interpolated), if it then stays inside for at least hold_s before the interval ends; 0 if never "
+    "outside, null otherwise",
+    "reduction_factor": "baseline's largest counted max_excursion_deg / this log's largest",
 }
 
 
@@ -148,24 +187,61 @@ def scheduled_taps_s(trial: Trial, protocol: Protocol) -> list[float]:
     return out
 
 
-def tap_response(trial: Trial, tap_index: list[int], *, band_deg: float = 1.0) -> dict[str, list]:
-    """Per-tap ``max_excursion_deg`` and ``recovery_s`` (see the module docstring)."""
+def tap_intervals(trial: Trial, tap_index: list[int]) -> list[tuple[int, int]]:
+    """Sample ranges ``[k0, k1)`` of each tap's response: to the next tap, the end of its phase or the log."""
+    n = len(trial.t_s)
+    phase = trial.data["phase"].astype(str).to_numpy() if "phase" in trial.data.columns else None
+    out = []
+    for i, k0 in enumerate(tap_index):
+        k1 = tap_index[i + 1] if i + 1 < len(tap_index) else n
+        if phase is not None:
+            other = np.flatnonzero(phase[k0:k1] != phase[k0])
+            if len(other):
+                k1 = k0 + int(other[0])
+        out.append((k0, max(k1, k0 + 1)))
+    return out
+
+
+def tap_response(
+    trial: Trial,
+    tap_index: list[int],
+    *,
+    band_deg: float = 1.0,
+    hold_s: float = HOLD_S,
+    rest_s: float = REST_S,
+) -> dict[str, list]:
+    """Per-tap ``rest_deg``, ``rest_spread_deg``, ``max_excursion_deg`` and ``recovery_s`` (module docstring).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from trackkit.trial import make_trial
+    >>> t = np.round(np.arange(0, 4, 0.01), 6)
+    >>> after = np.clip(t - 1.0, 0, None)                 # rests at 22.4 deg, tapped at 1.0 s
+    >>> est = 22.4 + 12.0 * np.exp(-after / 0.2) * np.sin(2 * np.pi * after)
+    >>> r = tap_response(make_trial(pd.DataFrame({"t_s": t, "pitch_est_deg": est})), [100])
+    >>> r["rest_deg"], round(r["max_excursion_deg"][0], 1), r["recovery_s"][0] is not None
+    ([22.4], 4.6, True)
+    """
     t = trial.t_s
-    err = np.abs(trial.column("pitch_est_deg") - trial.column("pitch_ref_deg"))
-    bounds = [*tap_index[1:], len(t)]
+    est = trial.column("pitch_est_deg")
+    rest: list[float] = []
+    spread: list[float] = []
     exc: list[float] = []
     rec: list[float | None] = []
-    for k0, k1 in zip(tap_index, bounds, strict=True):
-        seg = err[k0:k1]
-        exc.append(float(seg.max()))
-        out = np.flatnonzero(seg > band_deg)
-        if len(out) == 0:
-            rec.append(0.0)
-        elif out[-1] == len(seg) - 1:
-            rec.append(None)
-        else:
-            rec.append(float(t[k0 + out[-1] + 1] - t[k0]))
-    return {"max_excursion_deg": exc, "recovery_s": rec}
+    for j, (k0, k1) in enumerate(tap_intervals(trial, tap_index)):
+        lo = int(np.searchsorted(t, t[k0] - rest_s - 1e-9))
+        if j:
+            lo = max(lo, tap_index[j - 1] + 1)
+        level = float(np.median(est[lo : k0 + 1]))
+        seg_t, seg = t[k0:k1], est[k0:k1]
+        rest.append(level)
+        spread.append(float(np.ptp(est[lo : k0 + 1])))
+        exc.append(float(np.abs(seg - level).max()))
+        _, back = band_times(seg_t, seg, level, band_deg)
+        held = back is not None and seg_t[-1] - (seg_t[0] + back) >= hold_s - 1e-9
+        rec.append(float(back) if held else None)
+    return {"rest_deg": rest, "rest_spread_deg": spread, "max_excursion_deg": exc, "recovery_s": rec}
 
 
 def tap_metrics(
@@ -176,48 +252,55 @@ def tap_metrics(
     protocol: Protocol | None = None,
     min_jump_deg_s: float = 20.0,
     match_s: float = 0.1,
+    hold_s: float = HOLD_S,
+    rest_s: float = REST_S,
 ) -> dict[str, Any]:
-    """Tap-rejection metrics of a telemetry trial (issue-3 keys).
+    """Tap-rejection metrics of a telemetry trial (issue-3 keys, issue-13 definitions).
 
     Parameters
     ----------
     trial : Trial
-        Needs ``t_s``, ``pitch_rate_deg_s``, ``pitch_est_deg``, ``pitch_ref_deg``.
+        Needs ``t_s``, ``pitch_rate_deg_s``, ``pitch_est_deg`` (``phase`` to end
+        an interval at the end of the tap's phase, and for ``protocol``).
     baseline : Trial, optional
         The uncontrolled run: adds ``reduction_factor`` and ``baseline``.
     band_deg : float
-        Recovery band half-width.
+        Recovery band half-width, deg, about the pre-tap resting value.
     protocol : Protocol, optional
-        Planned schedule to check the detected taps against.
+        Planned schedule: only the scheduled taps are counted.
+    hold_s : float
+        Time the response must stay inside the band for a recovery to count.
+    rest_s : float
+        Pre-tap window whose median pitch is the resting value.
 
     Returns
     -------
     dict
-        ``tap_times_s``, ``max_excursion_deg``, ``recovery_s`` (lists, one per
-        tap), ``band_deg``, ``detection`` details, ``schedule`` (with a protocol),
-        ``reduction_factor`` and ``baseline`` (with a baseline), ``definitions``.
+        ``tap_times_s``, ``rest_deg``, ``max_excursion_deg``, ``recovery_s``
+        (lists, one per counted tap), ``band_deg``, ``hold_s``, ``rest_s``,
+        ``rest_spread_deg``, ``detection`` details, ``schedule`` and
+        ``unscheduled`` (with a protocol), ``reduction_factor`` and ``baseline``
+        (with a baseline), ``warnings`` (taps not at rest before), ``definitions``.
     """
     if band_deg <= 0:
         raise InputError(f"--band: expected a positive band in degrees, found {band_deg}")
+    if hold_s < 0:
+        raise InputError(f"--hold: expected a hold time >= 0 s, found {hold_s}")
     det = detect_taps(trial, min_jump_deg_s=min_jump_deg_s)
     if not det["tap_times_s"]:
         raise InputError(
             f"{trial.origin}: expected taps (pitch-rate jumps above {det['threshold_deg_s']:.1f} deg/s), "
             "found none"
         )
-    resp = tap_response(trial, det["tap_index"], band_deg=band_deg)
-    result: dict[str, Any] = {
-        "tap_times_s": det["tap_times_s"],
-        "max_excursion_deg": resp["max_excursion_deg"],
-        "recovery_s": resp["recovery_s"],
-        "band_deg": band_deg,
-        "detection": {k: det[k] for k in ("jump_deg_s", "threshold_deg_s")},
-    }
+    resp = tap_response(trial, det["tap_index"], band_deg=band_deg, hold_s=hold_s, rest_s=rest_s)
+    found = det["tap_times_s"]
+    counted = [True] * len(found)
+    result: dict[str, Any] = {"band_deg": band_deg, "hold_s": hold_s, "rest_s": rest_s}
     if protocol is not None:
         planned = scheduled_taps_s(trial, protocol)
-        found = det["tap_times_s"]
         offsets = [min((d - p for p in planned), key=abs) if planned else None for d in found]
-        unscheduled = [d for d, o in zip(found, offsets, strict=True) if o is None or abs(o) > match_s]
+        counted = [o is not None and abs(o) <= match_s for o in offsets]
+        unscheduled = [d for d, c in zip(found, counted, strict=True) if not c]
         missed = [p for p in planned if not any(abs(d - p) <= match_s for d in found)]
         result["schedule"] = {
             "planned_s": planned,
@@ -226,12 +309,30 @@ def tap_metrics(
             "missed_s": missed,
             "all_matched": bool(planned) and not unscheduled and not missed and len(planned) == len(found),
         }
+    per_tap = {"tap_times_s": found, **resp}
+    pick = {k: [v for v, c in zip(vals, counted, strict=True) if c] for k, vals in per_tap.items()}
+    result = {**pick, **result, "detection": {k: det[k] for k in ("jump_deg_s", "threshold_deg_s")}}
+    if protocol is not None:
+        result["unscheduled"] = {
+            k: [v for v, c in zip(vals, counted, strict=True) if not c] for k, vals in per_tap.items()
+        }
     if baseline is not None:
-        base = tap_metrics(baseline, band_deg=band_deg, protocol=protocol, min_jump_deg_s=min_jump_deg_s)
+        base = tap_metrics(
+            baseline, band_deg=band_deg, protocol=protocol, min_jump_deg_s=min_jump_deg_s,
+            match_s=match_s, hold_s=hold_s, rest_s=rest_s,
+        )  # fmt: skip
         base.pop("definitions", None)
         result["baseline"] = base
-        ours = max(resp["max_excursion_deg"])
-        result["reduction_factor"] = max(base["max_excursion_deg"]) / ours if ours > 0 else float("nan")
+        ours = max(result["max_excursion_deg"], default=float("nan"))
+        theirs = max(base["max_excursion_deg"], default=float("nan"))
+        result["reduction_factor"] = theirs / ours if ours > 0 else float("nan")
+    moving = [
+        f"tap at {t:.3f} s: pitch moved {d:.2f} deg over the {rest_s:g} s before it (more than the "
+        f"{band_deg:g} deg band): not at rest, its excursion and recovery are relative to a moving start"
+        for t, d in zip(result["tap_times_s"], result["rest_spread_deg"], strict=True)
+        if d > band_deg
+    ]
+    result["warnings"] = moving
     result["definitions"] = DEFINITIONS
     return result
 
@@ -243,6 +344,9 @@ __all__ = [
     "scheduled_taps_s",
     "gyro_saturated",
     "sharpness",
+    "tap_intervals",
     "tap_metrics",
     "tap_response",
+    "HOLD_S",
+    "REST_S",
 ]

@@ -21,10 +21,12 @@ def step(
     json: JsonOpt = False,
     out: OutOpt = None,
 ) -> None:
-    """Rise time, settling time and overshoot of pitch_est after the pitch_ref step.
+    """Rise, reach and settling time and overshoot of pitch_est after the pitch_ref step.
 
-    JSON keys: target_deg, rise_time_s (10-90 %), settling_time_s (±5 %), overshoot_pct; null where
-    not reached. Several logs give the polar pitch-vs-time figure.
+    JSON keys: target_deg, rise_time_s (10-90 %), reach_time_s (first entry into ±5 %, the paper's
+    pitch-up figure), settling_time_s (last exit from ±5 %; both band crossings interpolated),
+    overshoot_pct; null where not reached; definitions in "definitions". Several logs give the polar
+    pitch-vs-time figure.
     """
     from trackkit.analysis.step import step_metrics
 

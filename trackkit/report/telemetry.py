@@ -112,12 +112,15 @@ def taps_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str,
         for tap in r["tap_times_s"]:
             for ax in (top, bot):
                 ax.axvline(tap, color=TAP_COLOR, lw=1.2)
+        for tap in r.get("unscheduled", {}).get("tap_times_s", []):  # detected, not in the protocol
+            for ax in (top, bot):
+                ax.axvline(tap, color=TAP_COLOR, lw=1.0, ls=":")
         top.set(title=name, ylabel="pitch (deg)")
         bot.set(xlabel="time (s)", ylabel="duty (%)")
         for ax in (top, bot):
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle("Tap rejection: pitch and per-motor duty (taps in pink)")
+    fig.suptitle("Tap rejection: pitch and per-motor duty (taps in pink, unscheduled dotted)")
     fig.tight_layout()
     return save_figure(fig, path)
 
@@ -131,9 +134,23 @@ def taps_rows(results: Sequence[dict[str, Any]], names: Sequence[str]) -> list[d
                     "log": name,
                     "tap": i + 1,
                     "time_s": _fmt(t),
+                    "rest_deg": _fmt(r["rest_deg"][i], 2) if "rest_deg" in r else "",
                     "max_excursion_deg": _fmt(r["max_excursion_deg"][i], 2),
                     "recovery_s": _fmt(r["recovery_s"][i]),
                     "reduction_factor": _fmt(r.get("reduction_factor"), 2) if i == 0 else "",
+                }
+            )
+        extra = r.get("unscheduled", {})
+        for i, t in enumerate(extra.get("tap_times_s", [])):  # measured alike, not counted
+            rows.append(
+                {
+                    "log": name,
+                    "tap": "unscheduled",
+                    "time_s": _fmt(t),
+                    "rest_deg": _fmt(extra["rest_deg"][i], 2),
+                    "max_excursion_deg": _fmt(extra["max_excursion_deg"][i], 2),
+                    "recovery_s": _fmt(extra["recovery_s"][i]),
+                    "reduction_factor": "",
                 }
             )
     return rows
@@ -165,7 +182,7 @@ def step_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str,
 
 
 def step_rows(results: Sequence[dict[str, Any]], names: Sequence[str]) -> list[dict[str, Any]]:
-    keys = ("target_deg", "y0_deg", "rise_time_s", "settling_time_s", "overshoot_pct")
+    keys = ("target_deg", "y0_deg", "rise_time_s", "reach_time_s", "settling_time_s", "overshoot_pct")
     return [{"log": n, **{k: _fmt(r[k]) for k in keys}} for r, n in zip(results, names, strict=True)]
 
 
