@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
+from trackkit.analysis.taps import tap_metrics
+from trackkit.errors import InputError
 from trackkit.io.dyno import read_rcbenchmark
+from trackkit.trial import make_trial
 
 # ----------------------------------------------------------------------------- bench tare
 
@@ -43,3 +47,156 @@ def test_rcbenchmark_without_a_motor_off_step_is_untared_and_says_so(tmp_path):
     tare = trial.meta.extra["tare"]
     assert tare["applied"] is False and "untared" in tare["warning"]
     np.testing.assert_allclose(trial.column("thrust_gf"), [5.0, 9.0])
+
+
+# ----------------------------------------------------------------------------- step: reach and settling
+
+
+def _second_order(t, zeta=0.3, wn=12.0):
+    wd = wn * np.sqrt(1 - zeta**2)
+    return 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t))
+
+
+def test_step_reach_and_settling_are_the_band_crossings_of_the_continuous_response():
+    from scipy.optimize import brentq
+
+    from trackkit.analysis.step import step_metrics
+
+    zeta, wn, size, dt = 0.3, 12.0, 60.0, 0.01
+    t = np.round(np.arange(0, 4, dt), 9)
+    tau = np.clip(t - 1.0, 0, None)
+    est = size * _second_order(tau, zeta, wn)
+    ref = np.where(t >= 1.0, size, 0.0)
+    tr = make_trial(pd.DataFrame({"t_s": t, "pitch_est_deg": est, "pitch_ref_deg": ref}))
+    m = step_metrics(tr)
+    # truth from the continuous response: first entry into ±5 %, and the last exit (the last
+    # extremum outside the band is followed by its crossing back in)
+    err = lambda x: abs(_second_order(x, zeta, wn) - 1) - 0.05  # noqa: E731
+    reach = brentq(lambda x: _second_order(x, zeta, wn) - 0.95, 0.01, 0.3)
+    wd = wn * np.sqrt(1 - zeta**2)
+    peaks = np.arange(1, 20) * np.pi / wd  # extrema of the response
+    last = peaks[[abs(_second_order(p, zeta, wn) - 1) > 0.05 for p in peaks]][-1]
+    settle = brentq(err, last, last + np.pi / wd / 2)
+    # interpolated between 10 ms samples: within a tenth of a sample, not up to a sample late
+    assert m["reach_time_s"] == pytest.approx(reach, abs=1e-3)
+    assert m["settling_time_s"] == pytest.approx(settle, abs=1e-3)
+    assert m["settling_time_s"] > m["reach_time_s"]  # it overshoots out of the band again
+    assert set(m["definitions"]) >= {"reach_time_s", "settling_time_s"}
+
+
+def test_step_reach_is_null_when_the_band_is_never_entered():
+    from trackkit.analysis.step import step_metrics
+
+    t = np.arange(0, 3, 0.01)
+    ref = np.where(t >= 1.0, 30.0, 0.0)
+    est = np.where(t >= 1.0, 25.0 * (1 - np.exp(-(t - 1.0) / 0.1)), 0.0)  # stalls at 83 %
+    m = step_metrics(make_trial(pd.DataFrame({"t_s": t, "pitch_est_deg": est, "pitch_ref_deg": ref})))
+    assert m["reach_time_s"] is None and m["settling_time_s"] is None and m["rise_time_s"] is None
+
+
+# ----------------------------------------------------------------------------- taps
+
+
+def _tap_log(t, est, phase="HOLD", ref=0.0):
+    """A telemetry-like trial; ``est`` is (pitch, its exact rate): taps are the jumps of the rate."""
+    est, rate = est
+    return make_trial(
+        pd.DataFrame({"t_s": t, "phase": phase, "pitch_est_deg": est, "pitch_ref_deg": ref,
+                      "pitch_rate_deg_s": rate})  # fmt: skip
+    )
+
+
+def _impulse_response(t, taps, amp_deg, f_hz, decay_s):
+    """Damped sines from each tap, θ = A e^{-τ/T} sin(2π f τ) (τ = t - tap), and their exact rate."""
+    theta, rate = np.zeros_like(t), np.zeros_like(t)
+    w = 2 * np.pi * f_hz
+    for tap in taps:
+        tau = t - tap
+        on = tau > 0
+        env = amp_deg * np.exp(-tau[on] / decay_s)
+        theta[on] += env * np.sin(w * tau[on])
+        rate[on] += env * (w * np.cos(w * tau[on]) - np.sin(w * tau[on]) / decay_s)
+    return theta, rate
+
+
+def _plus(*parts):
+    return sum(p[0] for p in parts), sum(p[1] for p in parts)
+
+
+def test_tap_excursion_is_measured_from_the_rest_not_the_reference():
+    # the pivot rests at its 22.4 deg static tilt while pitch_ref is 0; each tap swings it by a
+    # damped sine that has died out before the next: the excursion is the sine's peak, not 22.4 + it
+    t = np.round(np.arange(0, 8, 0.01), 9)
+    taps = [2.0, 4.0, 6.0]
+    a, f, decay = 14.0, 2.0, 0.15
+    theta, rate = _impulse_response(t, taps, a, f, decay)
+    tr = _tap_log(t, (22.4 + theta, rate))
+    m = tap_metrics(tr)
+    tau = np.linspace(0, 1, 100001)
+    peak = float(np.max(a * np.exp(-tau / decay) * np.sin(2 * np.pi * f * tau)))
+    assert m["tap_times_s"] == pytest.approx(taps, abs=0.011)
+    assert m["rest_deg"] == pytest.approx([22.4] * 3, abs=1e-4)  # the earlier swing has died out
+    assert m["max_excursion_deg"] == pytest.approx([peak] * 3, rel=0.01)
+    # recovery: the last entry into ±1 deg, from the envelope closed form: a e^{-τ/T} |sin| <= 1
+    # is reached for good within one half period after e^{-τ/T} a = 1
+    envelope = decay * np.log(a / 1.0)
+    for r in m["recovery_s"]:
+        assert r is not None and envelope - 1 / (2 * f) <= r <= envelope + 0.011
+    assert m["warnings"] == []
+
+
+def test_a_response_still_ringing_has_no_recovery_time():
+    # ±4 deg ringing that barely decays: it crosses the 1 deg band twice a period (for ~25 ms each
+    # time at 1 Hz), including near the interval's end, but never stays in it for the 0.3 s hold
+    t = np.round(np.arange(0, 8, 0.01), 9)
+    taps = [2.0, 5.0]
+    tr = _tap_log(t, _impulse_response(t, taps, 4.0, 1.0, 100.0))
+    m = tap_metrics(tr)
+    assert len(m["tap_times_s"]) == 2
+    assert m["recovery_s"] == [None, None]
+    # with a hold shorter than one passage through the band, a (meaningless) time comes back
+    assert all(r is not None for r in tap_metrics(tr, hold_s=0.0)["recovery_s"])
+    with pytest.raises(InputError, match="--hold"):
+        tap_metrics(tr, hold_s=-1.0)
+
+
+def test_only_scheduled_taps_count_with_a_protocol():
+    from trackkit.config import load_protocol
+
+    # the bundled taps protocol: HOLD, taps at 1, 3, 5 s into it; add an unplanned knock at 6.2 s
+    proto = load_protocol("taps").with_case("controlled")
+    t = np.round(np.arange(0, 8, 0.01), 9)
+    taps = [1.0, 3.0, 5.0]
+    est = _plus(_impulse_response(t, taps, 3.0, 2.0, 0.1), _impulse_response(t, [6.2], 9.0, 2.0, 0.1))
+    m = tap_metrics(_tap_log(t, est, phase="HOLD"), protocol=proto)
+    assert m["tap_times_s"] == pytest.approx(taps, abs=0.011)
+    assert m["schedule"]["unscheduled_s"] == pytest.approx([6.2], abs=0.011)
+    assert m["unscheduled"]["tap_times_s"] == pytest.approx([6.2], abs=0.011)
+    assert max(m["max_excursion_deg"]) < 3.0 < m["unscheduled"]["max_excursion_deg"][0]
+    assert len(m["recovery_s"]) == len(m["rest_deg"]) == 3
+    # without the protocol every detection counts
+    assert len(tap_metrics(_tap_log(t, est))["tap_times_s"]) == 4
+
+
+def test_a_tap_on_a_moving_body_is_warned_about():
+    t = np.round(np.arange(0, 6, 0.01), 9)
+    swing = (5.0 * np.sin(2 * np.pi * t), 10.0 * np.pi * np.cos(2 * np.pi * t))
+    est = _plus(swing, _impulse_response(t, [3.0], 8.0, 2.0, 0.1))
+    m = tap_metrics(_tap_log(t, est))
+    assert m["rest_spread_deg"][0] > 1.0 and "not at rest" in m["warnings"][0]
+
+
+def test_sim_paper_and_trackkit_taps_share_the_definition_on_the_pivot_at_its_static_tilt():
+    from sim2d.paper import tap_excursions_deg
+    from sim2d.runner import simulate
+    from sim2d.sweep import load_run
+    from trackkit.io.telemetry import telemetry_trial
+
+    protocol, robot = load_run("taps", case="uncontrolled")
+    res = simulate(protocol, robot, metrics=False)
+    m = tap_metrics(telemetry_trial(res.telemetry, res.robot), protocol=res.protocol)
+    assert tap_excursions_deg(res) == m["max_excursion_deg"]
+    assert m["schedule"]["all_matched"] and len(m["max_excursion_deg"]) == 3
+    # it rests at the 22.4 deg static tilt with pitch_ref 0: measured from pitch_ref it read 31-34 deg
+    assert m["rest_deg"][0] == pytest.approx(22.4, abs=0.5)
+    assert 9.0 < np.mean(m["max_excursion_deg"]) < 15.0
