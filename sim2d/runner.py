@@ -328,8 +328,11 @@ def simulate(
     result_metrics: dict[str, Any] = {}
     if metrics:
         from trackkit.analysis.leap import side_metrics
+        from trackkit.geometry import hull_outline_mm
 
-        result_metrics = side_metrics(trial, body_length_mm=bl, waterline_z_mm=0.0)
+        result_metrics = side_metrics(
+            trial, body_length_mm=bl, waterline_z_mm=0.0, outline_mm=hull_outline_mm(robot.hull.side)
+        )  # flight_g_m_s2 over the samples with the whole hull above the water line
     truth = truth_figures(trial, events, robot)
     return SimResult(
         track=trial,

@@ -200,3 +200,130 @@ def test_sim_paper_and_trackkit_taps_share_the_definition_on_the_pivot_at_its_st
     # it rests at the 22.4 deg static tilt with pitch_ref 0: measured from pitch_ref it read 31-34 deg
     assert m["rest_deg"][0] == pytest.approx(22.4, abs=0.5)
     assert 9.0 < np.mean(m["max_excursion_deg"]) < 15.0
+
+
+# ----------------------------------------------------------------------------- flight metrics
+
+G = 9.81
+
+
+def _burst_then_flight(fps, *, a_thrust=30.0, pitch_deg=60.0, v0=1.0, z0=-80.0, t_end=0.5, outline=None):
+    """Body accelerating up at ``a_thrust`` (m/s²) until its whole outline clears z = 0, then ballistic.
+
+    Returns the trial and the instant the lowest point of the outline crosses the water line.
+    """
+    from trackkit.analysis.leap import lowest_point_mm
+
+    low = float(lowest_point_mm(np.zeros(1), np.array([pitch_deg]), outline)[0])  # < 0: below the centre
+    # z(t) = z0 + 1000 (v0 t + a t^2 / 2) reaches -low at t1
+    a_mm, v_mm = 1000 * a_thrust, 1000 * v0
+    t1 = (-v_mm + np.sqrt(v_mm**2 + 2 * a_mm * (-low - z0))) / a_mm
+    z1, v1 = -low, v_mm + a_mm * t1
+    t = np.arange(0, t_end, 1 / fps) + 0.37 / fps  # the change falls between samples
+    tau = t - t1
+    z = np.where(t < t1, z0 + v_mm * t + 0.5 * a_mm * t**2, z1 + v1 * tau - 0.5 * 1000 * G * tau**2)
+    vz = np.where(t < t1, v_mm + a_mm * t, v1 - 1000 * G * tau) / 1000
+    c, s_ = np.cos(np.radians(pitch_deg)), np.sin(np.radians(pitch_deg))
+    x = z * c / s_  # moving along the body axis
+    tr = make_trial(pd.DataFrame({"t_s": t, "x_mm": x, "z_mm": z, "pitch_deg": pitch_deg}), view="side")
+    return tr, t1, vz / s_
+
+
+def test_flight_g_is_fitted_where_the_whole_silhouette_is_above_the_water_line():
+    from trackkit.analysis.leap import parabola_fit, side_metrics
+    from trackkit.config import load_robot
+    from trackkit.geometry import hull_outline_mm
+
+    outline = hull_outline_mm(load_robot().hull.side)
+    tr, t1, _ = _burst_then_flight(500.0, a_thrust=60.0, v0=0.8, z0=-20.0, t_end=0.45, outline=outline)
+    m = side_metrics(tr, body_length_mm=65.0, outline_mm=outline)
+    t = tr.t_s
+    assert m["flight_fit_method"] == "silhouette"
+    assert m["flight_g_m_s2"] == pytest.approx(G, rel=1e-9)
+    assert m["flight_fit_start_s"] == pytest.approx(t[t > t1][0])  # first sample fully out
+    assert m["flight_fit_rms_mm"] < 1e-6
+    # the centre-crossing segment mixes in the wet, thrusting samples (what the old definition fitted)
+    wet = (tr.column("z_mm") > 0) & (t < m["flight_fit_end_s"] + 1e-9)
+    assert abs(parabola_fit(t[wet], tr.column("z_mm")[wet])[0] - G) > 0.002 * G  # 9.774 here
+    # a blob (no outline) by the residual test: the same stretch to within a sample
+    blob = side_metrics(tr, body_length_mm=65.0)
+    assert blob["flight_fit_method"] == "ballistic"
+    assert blob["flight_g_m_s2"] == pytest.approx(G, rel=1e-3)
+    assert abs(blob["flight_fit_start_s"] - t1) <= 2 / 500.0
+
+
+def test_blob_flight_excludes_the_frames_where_a_hand_holds_it():
+    from trackkit.analysis.leap import side_metrics
+
+    fps, release = 120.0, 0.25
+    t = np.arange(0, 0.9, 1 / fps) + 0.4 / fps
+    tau = t - release
+    # carried up by the hand, decelerating to the release speed, then free
+    hand = 200.0 + 1000 * (2.5 * tau + 4.0 * tau**2)
+    free = 200.0 + 1000 * (2.5 * tau - 0.5 * G * tau**2)
+    rng = np.random.default_rng(7)
+    z = np.where(t < release, hand, free) + 0.3 * rng.standard_normal(len(t))
+    tr = make_trial(pd.DataFrame({"t_s": t, "x_mm": 0.5 * z, "z_mm": z}), view="side")
+    m = side_metrics(tr, body_length_mm=40.0, waterline_z_mm=None)
+    assert m["flight_fit_method"] == "ballistic"
+    assert abs(m["flight_fit_start_s"] - release) <= 2 / fps
+    assert m["flight_g_m_s2"] == pytest.approx(G, rel=0.01)
+    assert m["flight_fit_rms_mm"] == pytest.approx(0.3, rel=0.3)  # the noise, not the hand
+    naive = np.polynomial.polynomial.polyfit(t - t.mean(), z, 2)[2] * -2 / 1000
+    assert abs(naive - G) > 0.05 * G  # the whole track (the old --waterline none answer) is far off
+
+
+def test_exit_speed_window_is_set_in_time():
+    from trackkit.analysis.kinematics import Smoother
+    from trackkit.analysis.leap import EXIT_WINDOW_MS, side_metrics
+    from trackkit.config import load_robot
+    from trackkit.geometry import hull_outline_mm
+
+    assert EXIT_WINDOW_MS == 50.0
+    assert Smoother.from_ms(50.0, 100.0).window == 5 and Smoother.from_ms(50.0, 240.0).window == 11
+    assert Smoother.from_ms(50.0, 30.0).window == 5  # never fewer than a cubic can smooth
+    outline = hull_outline_mm(load_robot().hull.side)
+    errors = {}
+    for fps in (100.0, 240.0):
+        tr, _, v_true = _burst_then_flight(fps, a_thrust=60.0, outline=outline)
+        t_up = None
+        for window in (EXIT_WINDOW_MS, 90.0):
+            m = side_metrics(tr, body_length_mm=65.0, outline_mm=outline, exit_window_ms=window)
+            n = Smoother.from_ms(window, fps).window
+            assert m["exit_window_ms"] == pytest.approx(1000 * n / fps)
+            assert f"{m['exit_window_ms']:.4g} ms" in m["definitions"]["exit_speed_m_s"]
+            if t_up is None:  # the up-crossing of the body centre, from the closed form
+                z = tr.column("z_mm")
+                k = int(np.flatnonzero(z > 0)[0])
+                t_up = tr.t_s[k - 1] + (0 - z[k - 1]) / (z[k] - z[k - 1]) * (tr.t_s[k] - tr.t_s[k - 1])
+            true = float(np.interp(t_up, tr.t_s, v_true))
+            errors[fps, window] = abs(m["exit_speed_m_s"] - true) / true
+    # a velocity kink (thrust off) 16 ms after the crossing: both windows straddle it, within 1 %
+    assert max(errors.values()) < 0.01
+
+
+@pytest.mark.parametrize("z0_mm", [-120.0, -220.0])
+def test_simulated_leap_g_from_the_fully_airborne_samples(z0_mm):
+    from sim2d.runner import simulate
+    from sim2d.sweep import load_run
+    from trackkit.analysis.leap import side_metrics
+
+    protocol, robot = load_run("leap", sets={"initial.z_mm": z0_mm})
+    res = simulate(protocol, robot)
+    m, d = res.metrics, res.track.data
+    # the centre-crossing fit read 9.745 at -120 mm; the sim's gravity is 9.80665 (small air drag)
+    assert m["flight_g_m_s2"] == pytest.approx(9.80665, rel=0.005)
+    dry = d.loc[d["submerged_frac"] <= 0, "t_s"]
+    assert m["flight_fit_method"] == "silhouette"
+    assert (m["flight_fit_start_s"], m["flight_fit_end_s"]) == pytest.approx((dry.min(), dry.max()))
+    assert m["flight_fit_samples"] == len(dry)
+    # exit speed against the simulator's true velocity at the up-crossing: the 50 ms window (5 samples
+    # at 100 Hz) is closer than the old 9 samples (90 ms, longer than the 60 ms burst)
+    t, z = d["t_s"].to_numpy(), d["z_mm"].to_numpy()
+    k = int(np.flatnonzero((z[1:] > 0) & (z[:-1] <= 0))[0]) + 1
+    t_up = t[k - 1] + (0 - z[k - 1]) / (z[k] - z[k - 1]) * (t[k] - t[k - 1])
+    true = np.hypot(np.interp(t_up, t, d["vx_m_s"]), np.interp(t_up, t, d["vz_m_s"]))
+    old = side_metrics(res.track, body_length_mm=65.0, exit_window_ms=90.0)
+    assert old["exit_window_ms"] == pytest.approx(90.0)
+    err_new, err_old = (abs(x["exit_speed_m_s"] - true) / true for x in (m, old))
+    assert err_new < 0.02 and err_new < 0.7 * err_old  # -120 mm: -1.8 % vs -3.0 %

@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from trackkit.analysis.kinematics import Smoother, add_kinematics, smooth_series
+from trackkit.analysis.leap import FLIGHT_FIT_KEYS, side_metrics
 from trackkit.analysis.leap import KEYS as SIDE_KEYS
-from trackkit.analysis.leap import side_metrics
 from trackkit.analysis.swim import KEYS as TOP_KEYS
 from trackkit.analysis.swim import top_metrics
 from trackkit.errors import InputError
@@ -34,7 +34,7 @@ def parabola_trial(vx=0.8, vz=1.4, fps=500.0, t_cross=0.05, duration=0.4, wl=0.0
 def test_exact_parabola_gives_closed_form_leap():
     vx, vz, bl = 0.8, 1.4, 65.0
     m = side_metrics(parabola_trial(vx, vz), body_length_mm=bl)
-    assert set(SIDE_KEYS) | {"definitions"} == set(m)
+    assert set(SIDE_KEYS) | set(FLIGHT_FIT_KEYS) | {"definitions"} == set(m)
     assert m["leap_height_bl"] == pytest.approx(1000 * vz**2 / (2 * G) / bl, rel=1e-6)
     assert m["leap_length_bl"] == pytest.approx(1000 * 2 * vx * vz / G / bl, rel=1e-4)
     assert m["flight_time_s"] == pytest.approx(2 * vz / G, rel=1e-4)

@@ -61,6 +61,27 @@ class Smoother:
                 f"smoother: expected 1 <= polyorder < window ({self.window}), found {self.polyorder}"
             )
 
+    @classmethod
+    def from_ms(cls, window_ms: float, rate_hz: float, polyorder: int = DEFAULT_POLYORDER) -> Smoother:
+        """The smoother whose window is set in time: the largest odd sample count spanning no more.
+
+        ``window_samples / rate_hz <= window_ms``, but at least ``polyorder + 2``
+        (rounded up to odd) samples, the fewest a local fit of that degree can smooth.
+
+        Examples
+        --------
+        >>> Smoother.from_ms(50.0, 100.0).window, Smoother.from_ms(50.0, 240.0).window
+        (5, 11)
+        """
+        if not window_ms > 0 or not rate_hz > 0:
+            raise InputError(
+                f"smoother: expected a positive window (ms) and sample rate, found {window_ms}, {rate_hz}"
+            )
+        n = int(np.floor(window_ms * 1e-3 * rate_hz + 1e-9))
+        n = n if n % 2 else n - 1
+        least = polyorder + 2 + (polyorder % 2 == 0)
+        return cls(window=max(n, least), polyorder=polyorder)
+
     def info(self, rate_hz: float | None = None) -> dict:
         """The settings as a dict for metadata and metric definitions."""
         out = {"method": "savitzky-golay", "window_samples": self.window, "polyorder": self.polyorder}
