@@ -16,6 +16,9 @@ means the same thing whatever made the trial:
 
 The window and order used are returned by :func:`smoother_info` and written into
 the trial metadata (``extra["smoother"]``) by :func:`add_kinematics`.
+:meth:`Smoother.from_ms` sets the window in time instead (the largest odd number
+of samples spanning no more than it, never fewer than the fit needs), so a metric
+means the same thing at 30 fps, 100 Hz or 240 fps; the leap's exit speed uses it.
 """
 
 from __future__ import annotations
