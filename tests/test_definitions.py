@@ -327,3 +327,33 @@ def test_simulated_leap_g_from_the_fully_airborne_samples(z0_mm):
     assert old["exit_window_ms"] == pytest.approx(90.0)
     err_new, err_old = (abs(x["exit_speed_m_s"] - true) / true for x in (m, old))
     assert err_new < 0.02 and err_new < 0.7 * err_old  # -120 mm: -1.8 % vs -3.0 %
+
+
+# ----------------------------------------------------------------------------- the commands' keys
+
+
+def test_taps_and_step_commands_carry_the_new_keys(tmp_path):
+    import json
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from cli import app
+
+    data = Path(__file__).resolve().parent.parent / "datasets" / "telemetry"
+    runner = CliRunner()
+    res = runner.invoke(app, ["taps", str(data / "taps_uncontrolled.csv"), "--protocol", "taps:uncontrolled",
+                              "--hold", "0.5", "--json", "--out", str(tmp_path)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["hold_s"] == 0.5 and len(out["rest_deg"]) == len(out["tap_times_s"]) == 3
+    assert out["unscheduled"]["tap_times_s"] == [] and "rest_deg" in out["definitions"]
+    assert "not at rest" in res.stderr  # the synthetic pivot is still ringing at taps 2 and 3
+    assert "| rest_deg |" in (tmp_path / "taps.md").read_text()
+    bad = runner.invoke(app, ["taps", str(data / "taps_controlled.csv"), "--hold", "-1"])
+    assert bad.exit_code == 2 and "--hold" in bad.stderr
+    res = runner.invoke(app, ["step", str(data / "pitchup_30.csv"), "--json", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert 0 < out["rise_time_s"] < out["reach_time_s"] < out["settling_time_s"]
+    assert "reach_time_s" in out["definitions"] and "reach_time_s" in (tmp_path / "step.md").read_text()
