@@ -111,7 +111,7 @@ def _runs(path, kind, robot, counts_per_gram, blades, diameter_mm, pitch_ratio, 
 
 def _thrust_stand(path, json, out):
     from trackkit.dyno import thrust_stand_summary
-    from trackkit.io.dyno import read_rcbenchmark
+    from trackkit.io.dyno import read_rcbenchmark, tare_text
     from trackkit.report.dyno import write_thrust_stand_report
     from trackkit.report.tables import text_table
 
@@ -123,6 +123,7 @@ def _thrust_stand(path, json, out):
         print_json(summary)
         return
     head = {k: v for k, v in summary.items() if k not in ("steps", "file")}
+    head["tare"] = tare_text(summary["tare"])
     typer.echo(f"{path} (RCbenchmark export)")
     typer.echo(text_table([{"field": k, "value": v} for k, v in head.items()]))
     typer.echo("")

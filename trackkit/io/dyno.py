@@ -298,6 +298,25 @@ def tare_motor_off(data: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, object]]
     return out, {"applied": True, "rule": rule, "steps": steps}
 
 
+def tare_text(tare: dict[str, object]) -> str:
+    """One line for tables: the tare per motor-off step, or the warning.
+
+    Examples
+    --------
+    >>> tare_text({"applied": True, "steps": [{"row": 0, "thrust_gf": -1.08, "torque_nm": 5e-05}]})
+    'thrust -1.08 gf, torque 5e-05 N·m (row 0)'
+    """
+    if not tare.get("applied"):
+        return str(tare.get("warning", "untared"))
+    parts = []
+    for step in tare.get("steps") or []:
+        text = f"thrust {step['thrust_gf']:.3g} gf"
+        if "torque_nm" in step:
+            text += f", torque {step['torque_nm']:.3g} N·m"
+        parts.append(f"{text} (row {step['row']})")
+    return "; ".join(parts)
+
+
 def repair_time(t_recorded_s: np.ndarray, *, step_s: float = 1e-6) -> tuple[np.ndarray, list[int]]:
     """Make a recorded time strictly increasing, keeping the row order.
 
@@ -404,6 +423,7 @@ __all__ = [
     "read_rcbenchmark",
     "repair_time",
     "tare_motor_off",
+    "tare_text",
     "MOTOR_OFF_US",
     "TARED_COLUMNS",
 ]

@@ -253,6 +253,10 @@ def write_thrust_stand_report(summary: dict[str, Any], out_dir: str | Path) -> l
     fig.tight_layout()
     figure = save_figure(fig, out / f"thrust_stand_{stem}.png")
     head = {k: v for k, v in summary.items() if k != "steps"}
+    if "tare" in head:
+        from trackkit.io.dyno import tare_text
+
+        head["tare"] = tare_text(head["tare"])
     md = "\n".join(
         [
             f"# Thrust-stand export: {stem}",
