@@ -357,3 +357,12 @@ def test_taps_and_step_commands_carry_the_new_keys(tmp_path):
     out = json.loads(res.stdout)
     assert 0 < out["rise_time_s"] < out["reach_time_s"] < out["settling_time_s"]
     assert "reach_time_s" in out["definitions"] and "reach_time_s" in (tmp_path / "step.md").read_text()
+
+
+def test_no_tap_on_the_schedule_is_an_input_error():
+    from trackkit.config import load_protocol
+
+    t = np.round(np.arange(0, 8, 0.01), 9)
+    tr = _tap_log(t, _impulse_response(t, [0.5], 5.0, 2.0, 0.1))  # HOLD taps planned at 1, 3, 5 s
+    with pytest.raises(InputError, match="schedule"):
+        tap_metrics(tr, protocol=load_protocol("taps").with_case("controlled"))

@@ -300,6 +300,13 @@ def tap_metrics(
         planned = scheduled_taps_s(trial, protocol)
         offsets = [min((d - p for p in planned), key=abs) if planned else None for d in found]
         counted = [o is not None and abs(o) <= match_s for o in offsets]
+        if not any(counted):
+            shown = ", ".join(f"{x:.3f}" for x in found[:6]) + (" ..." if len(found) > 6 else "")
+            plan = ", ".join(f"{x:.3f}" for x in planned) or "no tap phase"
+            raise InputError(
+                f"{trial.origin}: expected taps within {match_s:g} s of the protocol's schedule "
+                f"({plan} s), found taps only at {shown} s"
+            )
         unscheduled = [d for d, c in zip(found, counted, strict=True) if not c]
         missed = [p for p in planned if not any(abs(d - p) <= match_s for d in found)]
         result["schedule"] = {
