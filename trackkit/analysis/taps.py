@@ -23,8 +23,8 @@ Definitions (issue 3):
 * **Counted taps** (issue 13): with a protocol only the scheduled (matched)
   taps are counted in ``tap_times_s``, ``max_excursion_deg``, ``recovery_s``
   and ``reduction_factor``; the unscheduled ones are measured the same way and
-  listed apart under ``unscheduled`` (same three keys). Without a protocol
-  every detected tap counts.
+  listed apart under ``unscheduled`` (same keys). None on the schedule is an
+  input error. Without a protocol every detected tap counts.
 * **Per tap** (issue 13), over the interval from the tap to the next detected
   tap (scheduled or not: an extra knock ends the response to the previous
   one), the end of the tap's phase, or the end of the log, whichever is first:
