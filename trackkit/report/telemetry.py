@@ -171,6 +171,9 @@ def step_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str,
         ax.plot(np.radians(tr.column("pitch_est_deg")[w]), t[w] - t0 + 0.3, color=c, lw=1.4,
                 label=f"{name} (target {r['target_deg']:g}°)")  # fmt: skip
         ax.plot([math.radians(r["target_deg"])] * 2, [0, t1 - t0 + 0.3], color=c, ls=":", lw=1.0)
+        if r.get("reach_time_s") is not None:  # first entry into ±5 % of the step
+            ax.plot([math.radians(r["target_deg"])], [r["reach_time_s"] + 0.3], "o", color=c, ms=5,
+                    label="reach time (±5 %)" if i == 0 else None)  # fmt: skip
         rmax = max(rmax, t1 - t0 + 0.3)
     ax.set_thetamin(-20)
     ax.set_thetamax(110)
