@@ -167,7 +167,8 @@ def _local_fit(t: np.ndarray, y: np.ndarray, window: int, order: int, deriv: int
     return out
 
 
-def _rate(trial: Trial) -> float | None:
+def sample_rate_hz(trial: Trial) -> float | None:
+    """The trial's frame rate (``meta.fps``), else samples per second over its span; None if unknown."""
     if trial.meta.fps:
         return float(trial.meta.fps)
     t = trial.t_s
@@ -260,7 +261,7 @@ def add_kinematics(
     for c in keep:
         data[c] = kin[c].to_numpy()
     extra = dict(trial.meta.extra)
-    extra["smoother"] = sm.info(_rate(trial))
+    extra["smoother"] = sm.info(sample_rate_hz(trial))
     meta = TrialMeta(**{**trial.meta.to_dict(), "extra": extra})
     if body_length_mm and not meta.body_length_mm:
         meta.body_length_mm = body_length_mm

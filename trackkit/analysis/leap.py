@@ -23,7 +23,8 @@ Definitions (also returned in ``definitions``):
   from the end of the pitch-up to full exit lasts 60 ms in the default leap
   simulation (and the 65 mm body crosses the surface in ~45 ms at 1.5 m/s), so
   the old fixed 9 samples (90 ms at the robot's 100 Hz) averaged the thrust
-  phase into the exit velocity (−2.4 % in that simulation, −1.1 % with 50 ms),
+  phase into the exit velocity (−2.4 % against the simulator's true speed at
+  the same instant, −1.1 % with 50 ms),
   while at 240 fps 50 ms is 11 samples, enough to average tracking noise. Angle
   above the horizontal, ``atan2(vz, |vx|)``. ``pitch_at_exit_deg`` uses the
   same window. The window used is in ``exit_window_ms`` and the definitions.
@@ -60,7 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trackkit.analysis.kinematics import Smoother, _rate, kinematics, smooth_series
+from trackkit.analysis.kinematics import Smoother, kinematics, sample_rate_hz, smooth_series
 from trackkit.errors import InputError
 from trackkit.trial import Trial, require_columns
 
@@ -397,7 +398,7 @@ def side_metrics(
     bl = float(body_length_mm)
     kin = kinematics(trial, body_length_mm=bl, smoother=sm)
     t = trial.t_s
-    rate = _rate(trial)
+    rate = sample_rate_hz(trial)
     exit_sm = Smoother.from_ms(exit_window_ms, rate, polyorder=sm.polyorder) if rate else sm
     xs, zs = kin["x_s_mm"].to_numpy(), kin["z_s_mm"].to_numpy()
     out: dict = dict.fromkeys(KEYS, math.nan)
