@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 from conftest import shared_file
 
-from trackkit.config import Motor, Propeller, load_robot
+from trackkit.config import Motor, Propeller
 from trackkit.errors import InputError
 from trackkit.propeller import (
     G_M_S2,
-    ThrustModel,
     bollard_point,
     bollard_sweep,
     kt_kq,
@@ -173,25 +172,12 @@ def test_freewheeling_propeller_has_zero_torque_and_drag():
     assert sol["thrust_n"][0] == 0.0 and sol["thrust_n"][1] < 0
 
 
-def test_thrust_model_interpolates_the_exact_solution():
-    robot = load_robot()
-    tm = ThrustModel.from_robot(robot)
-    bollard = bollard_point(robot.propeller, robot.motor)
-    assert tm.thrust_n(0.0, 1.0) / G_M_S2 * 1000 == pytest.approx(bollard.thrust_gf, rel=1e-9)
-    rng = np.random.default_rng(4)
-    va = rng.uniform(0.0, 2.5, 200)
-    duty = rng.uniform(0.05, 1.0, 200)
-    exact = solve_operating_points(va, duty, propeller=robot.propeller, motor=robot.motor)
-    got_t = np.array([tm.thrust_n(v, d) for v, d in zip(va, duty, strict=True)])
-    got_n = np.array([tm.rpm(v, d) for v, d in zip(va, duty, strict=True)])
-    got_q = np.array([tm.torque_nm(v, d) for v, d in zip(va, duty, strict=True)])
-    scale_t = bollard.thrust_gf * G_M_S2 / 1000
-    assert np.max(np.abs(got_t - exact["thrust_n"])) < 2e-3 * scale_t
-    assert np.max(np.abs(got_n - exact["rpm"])) < 2e-3 * bollard.rpm
-    assert np.max(np.abs(got_q - exact["torque_nm"])) < 2e-3 * bollard.torque_mNm / 1000
-    # Clipping: duty above 1 is 1, negative advance speed is the bollard value.
-    assert tm.thrust_n(-0.5, 1.5) == tm.thrust_n(0.0, 1.0)
-    assert tm.thrust_n(0.0, 0.0) == 0.0
+def test_thrust_keeps_falling_beyond_3_m_s_no_clamp():
+    prop = Propeller(3, 20.0, 0.6, 0.40)
+    va = np.linspace(0.0, 12.0, 49)
+    sol = solve_operating_points(va, 1.0, propeller=prop, motor=MOTOR)
+    assert np.all(np.diff(sol["thrust_n"]) < 0)  # strictly falling through 3 m/s and on to drag
+    assert sol["thrust_n"][-1] < 0 < sol["thrust_n"][16]
 
 
 # ----------------------------------------------------------------------------- CLI
@@ -209,7 +195,12 @@ def test_cli_json_keys_and_values():
     result = _run(["bseries", "--blades", "3", "--diameter-mm", "20", "--json"])
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
-    assert list(data) == ["kt", "kq", "rpm", "torque_mNm", "thrust_gf", "reynolds"]
+    assert list(data)[:6] == ["kt", "kq", "rpm", "torque_mNm", "thrust_gf", "reynolds"]
+    assert list(data)[6:] == ["voltage_v", "current_a", "power_w", "thrust_gf_per_a", "thrust_gf_per_w"]
+    # the nominal line as an ideal motor at its rated 3.7 V: the issue's ~1.85 A
+    assert data["voltage_v"] == 3.7 and data["current_a"] == pytest.approx(1.85, abs=0.01)
+    assert data["power_w"] == pytest.approx(3.7 * data["current_a"])
+    assert data["thrust_gf_per_w"] == pytest.approx(data["thrust_gf"] / data["power_w"])
     assert data["thrust_gf"] == pytest.approx(78.6, abs=0.05)
     assert data["rpm"] == pytest.approx(8727, abs=0.5)
     assert "extrapolation" in result.stderr
@@ -227,10 +218,50 @@ def test_cli_sweep_table_and_figures(tmp_path):
         for blades, (gf, rpm) in zip((2, 3), refs, strict=True):
             assert by_key[(blades, float(d))]["thrust_gf"] == pytest.approx(gf, abs=0.051)
             assert by_key[(blades, float(d))]["rpm"] == pytest.approx(rpm, abs=0.51)
-    for name in ("bseries_torque_match.png", "bseries_thrust_vs_diameter.png"):
+    for name in (
+        "bseries_torque_match.png",
+        "bseries_thrust_vs_diameter.png",
+        "bseries_electrics_vs_diameter.png",
+    ):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     text = _run(["bseries", "--sweep", "10:30:5"])
     assert text.exit_code == 0 and "83.7" in text.stdout and "16014" in text.stdout
+
+
+def test_cli_fitted_motor_at_the_bench_voltage_is_the_dyno_model():
+    import json
+
+    from trackkit.config import load_robot
+    from trackkit.motor import DCMotor, bollard
+
+    result = _run(
+        ["bseries", "--blades", "3", "--diameter-mm", "20", "--motor", "fitted", "--voltage-v", "4.75"]
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads(
+        _run(
+            [
+                "bseries",
+                "--blades",
+                "3",
+                "--diameter-mm",
+                "20",
+                "--motor",
+                "fitted",
+                "--voltage-v",
+                "4.75",
+                "--json",
+            ]
+        ).stdout
+    )
+    op = bollard(Propeller(3, 20.0, 0.6, 0.40), DCMotor.from_config(load_robot().motor), 4.75)
+    assert data["thrust_gf"] == pytest.approx(op.thrust_gf, rel=1e-12)
+    assert data["current_a"] == pytest.approx(op.current_a, rel=1e-12)
+    # the bench's 78.9 gf at 2.95 A (paper), within the fit's 1 %
+    assert data["thrust_gf"] == pytest.approx(78.9, rel=0.01) and data["current_a"] == pytest.approx(
+        2.95, rel=0.01
+    )
+    assert "fitted motor at 4.75 V" in result.stdout
 
 
 def test_cli_single_propeller_figures(tmp_path):
@@ -252,6 +283,11 @@ def test_cli_single_propeller_figures(tmp_path):
         (["--sweep", "30:10:1"], "START <= STOP"),
         ([], "expected --blades and --diameter-mm"),
         (["--blades", "3", "--diameter-mm", "20", "--rho", "0"], "--rho"),
+        (
+            ["--blades", "3", "--diameter-mm", "20", "--motor", "big"],
+            "--motor: expected 'nominal' or 'fitted'",
+        ),
+        (["--blades", "3", "--diameter-mm", "20", "--voltage-v", "-1"], "--voltage-v: expected a positive"),
     ],
 )
 def test_cli_bad_input_one_line_exit_2_no_output(tmp_path, args, message):

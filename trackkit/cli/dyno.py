@@ -95,6 +95,10 @@ def _runs(path, kind, robot, counts_per_gram, blades, diameter_mm, pitch_ratio, 
     for run in result.runs:
         for warning in run.warnings:
             typer.echo(f"warning: {run.spec.file}: {warning}", err=True)
+        for warning in run.model_warnings:
+            typer.echo(f"warning: {run.spec.file}: model: {warning}", err=True)
+    for warning in result.motor_fit_warnings:
+        typer.echo(f"warning: motor fit: {warning}", err=True)
     if json:
         print_json(result.to_dict())
         return
@@ -111,16 +115,19 @@ def _runs(path, kind, robot, counts_per_gram, blades, diameter_mm, pitch_ratio, 
 
 def _thrust_stand(path, json, out):
     from trackkit.dyno import thrust_stand_summary
-    from trackkit.io.dyno import read_rcbenchmark
+    from trackkit.io.dyno import read_rcbenchmark, tare_text
     from trackkit.report.dyno import write_thrust_stand_report
     from trackkit.report.tables import text_table
 
     summary = thrust_stand_summary(read_rcbenchmark(path))
+    if not summary["tare"].get("applied"):
+        typer.echo(f"warning: {path}: {summary['tare'].get('warning', 'untared')}", err=True)
     files = write_thrust_stand_report(summary, out) if out is not None else []
     if json:
         print_json(summary)
         return
     head = {k: v for k, v in summary.items() if k not in ("steps", "file")}
+    head["tare"] = tare_text(summary["tare"])
     typer.echo(f"{path} (RCbenchmark export)")
     typer.echo(text_table([{"field": k, "value": v} for k, v in head.items()]))
     typer.echo("")
