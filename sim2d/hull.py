@@ -29,9 +29,8 @@ from functools import lru_cache
 import numpy as np
 
 from trackkit.config import HullView, Robot
+from trackkit.constants import RHO_WATER_KG_M3
 from trackkit.geometry import hull_outline_mm, polygon_area_centroid
-
-RHO_WATER_KG_M3 = 998.0
 
 
 def clip_below(poly_mm: np.ndarray, theta_rad: float, level_mm: float) -> tuple[float, np.ndarray]:

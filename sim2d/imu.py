@@ -25,8 +25,8 @@ import math
 import numpy as np
 
 from trackkit.config import Robot
+from trackkit.constants import G_M_S2
 
-G_M_S2 = 9.80665
 _NAMES = ("ax", "ay", "az", "gx", "gy", "gz")
 
 

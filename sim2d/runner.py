@@ -44,6 +44,7 @@ from sim2d.imu import Mpu6050
 from sim2d.thrusters import ThrustSource, propeller_thrust
 from sim2d.world import World
 from trackkit.config import Phase, Protocol, Robot
+from trackkit.constants import G_M_S2
 from trackkit.control import is_idle
 from trackkit.errors import InputError
 from trackkit.geometry import hull_outline_mm
@@ -353,7 +354,7 @@ _TRACK_COLS = (
 
 def _record(track, phase_col, st, name, t, world, duty, bl) -> None:
     speed = math.hypot(st.vx_m_s, st.vz_m_s)
-    g = 9.80665e-3
+    g = G_M_S2 / 1000.0
     values = (
         t, st.x_mm, st.z_mm, st.pitch_deg, st.vx_m_s, st.vz_m_s, speed, speed * 1000.0 / bl,
         st.pitch_rate_deg_s, st.com_x_mm, st.com_z_mm, st.submerged, world.thrust_top_n / g,
@@ -408,7 +409,7 @@ def truth_figures(trial: Trial, events: dict[str, Any], robot: Robot) -> dict[st
         vzc = vz[j] + f * (vz[j + 1] - vz[j])
         out["com_up_crossing_s"] = float(t[j] + f * (t[j + 1] - t[j]))
         out["com_up_speed_m_s"] = float(math.hypot(vxc, vzc))
-        out["com_ballistic_rise_bl"] = float(vzc * vzc / (2 * 9.80665) * 1000.0 / bl)
+        out["com_ballistic_rise_bl"] = float(vzc * vzc / (2 * G_M_S2) * 1000.0 / bl)
     else:
         out["com_up_crossing_s"] = out["com_up_speed_m_s"] = out["com_ballistic_rise_bl"] = float("nan")
     if "fully_exited_s" in events:

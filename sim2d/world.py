@@ -64,9 +64,9 @@ from sim2d.fluid import fluid_coefficients
 from sim2d.hull import effective_thickness_mm, pitch_inertia_kg_m2, submergence_table
 from sim2d.thrusters import ThrustSource
 from trackkit.config import Robot
+from trackkit.constants import G_M_S2
 from trackkit.errors import InputError
 
-G_M_S2 = 9.80665
 _DEG = 180.0 / math.pi
 MOUNTS = ("free", "pivot", "bench")
 

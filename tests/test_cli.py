@@ -88,12 +88,12 @@ def test_bad_robot_config_exit_2(tmp_path):
 
 
 def test_internal_error_hint(monkeypatch):
-    import trackkit.inspect
+    import trackkit.describe
 
     def broken(*a, **k):
         raise ZeroDivisionError("boom")
 
-    monkeypatch.setattr(trackkit.inspect, "describe", broken)
+    monkeypatch.setattr(trackkit.describe, "describe", broken)
     result = runner.invoke(app, ["info", "leap"])
     assert result.exit_code == 1
     assert "internal error: ZeroDivisionError: boom" in result.output and "--debug" in result.output

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from trackkit.constants import RHO_AIR_KG_M3, RHO_WATER_KG_M3
 from trackkit.errors import InputError
 from trackkit.schema import build, read_toml, set_dotted
 
@@ -206,8 +207,8 @@ class Hydro:
     ``{"hydro.thrust_scale": 1.1}``).
     """
 
-    rho_water_kg_m3: float = 998.0
-    rho_air_kg_m3: float = 1.2
+    rho_water_kg_m3: float = RHO_WATER_KG_M3
+    rho_air_kg_m3: float = RHO_AIR_KG_M3
     frontal_area_mm2: float = 569.0
     cd_aoa_deg: tuple[float, ...] = (0.0, 10.0, 20.0, 30.0)
     cd: tuple[float, ...] = (0.18, 0.20, 0.26, 0.35)

@@ -61,14 +61,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from trackkit.constants import G_M_S2, RHO_WATER_KG_M3
 from trackkit.errors import InputError
 
 TABLE_PATH = Path(__file__).resolve().parent / "data" / "bseries_oo1975.toml"
 
-G_M_S2 = 9.80665
-"""Standard gravity, to convert newtons to gram-force."""
-RHO_WATER_KG_M3 = 998.0
-"""Fresh water near 20 °C (the paper's value)."""
 NU_WATER_M2_S = 1.0e-6
 """Kinematic viscosity of fresh water near 20 °C."""
 REYNOLDS_BASIS = 2.0e6

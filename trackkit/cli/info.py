@@ -24,7 +24,7 @@ def info(
     json: JsonOpt = False,
 ) -> None:
     """Validate files and print what they hold (columns, duration, config summary)."""
-    from trackkit.inspect import describe
+    from trackkit.describe import describe
     from trackkit.report.tables import text_table
 
     if kind not in ("auto", "trial", "robot", "protocol"):

@@ -37,13 +37,13 @@ import pandas as pd
 
 from trackkit.atomic import atomic_path
 from trackkit.config import Robot
+from trackkit.constants import G_M_S2
 from trackkit.errors import InputError
 from trackkit.vision.silhouette import fill_polygons, silhouette_mm
 
 FOURCC = {".mp4": "mp4v", ".avi": "MJPG", ".mkv": "FFV1"}
 _SS = 4  # supersampling factor
 _SHIFT = 6  # sub-pixel bits for cv2 polygon vertices
-G_M_S2 = 9.81
 
 
 @dataclass(frozen=True)
