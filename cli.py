@@ -1,11 +1,10 @@
-"""The ``trackkit`` command line (a Typer app); commands live in :mod:`trackkit.cli`.
+"""``python cli.py …`` from a checkout: a shim for the ``trackkit`` command line.
 
-Run ``trackkit --help`` for the list of sub-commands.
+The command line itself is :data:`trackkit.cli.app` (the installed ``trackkit``
+script and ``python -m trackkit``); this file is not installed.
 """
 
-from trackkit.cli import build_app
-
-app = build_app()
+from trackkit.cli import app
 
 if __name__ == "__main__":
-    app()
+    app(prog_name="trackkit")

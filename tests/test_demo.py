@@ -153,8 +153,9 @@ def test_compare_fit_section_on_the_measured_leap(demo_out):
 def test_measured_leap_generator_is_deterministic_and_labelled(tmp_path):
     import importlib.util
 
-    from trackkit.config import REPO_DIR
     from trackkit.trial import read_trial
+
+    REPO_DIR = Path(__file__).resolve().parents[1]
 
     spec = importlib.util.spec_from_file_location(
         "make_measured_leap", REPO_DIR / "datasets" / "make_measured_leap.py"

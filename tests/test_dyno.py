@@ -6,12 +6,12 @@ import importlib.util
 import json
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from trackkit.config import REPO_DIR
 from trackkit.dyno import (
     DynoSettings,
     analyse_log,
@@ -24,6 +24,8 @@ from trackkit.dyno import (
 )
 from trackkit.errors import InputError
 from trackkit.io.dyno import read_bench_log
+
+REPO_DIR = Path(__file__).resolve().parents[1]
 
 SESSION = REPO_DIR / "datasets" / "dyno" / "session.toml"
 TRUTH = json.loads((REPO_DIR / "datasets" / "dyno" / "truth.json").read_text())

@@ -5,13 +5,15 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from conftest import shared_file
 from typer.testing import CliRunner
 
 from cli import app
-from trackkit.config import REPO_DIR
+
+REPO_DIR = Path(__file__).resolve().parents[1]
 
 SESSION = REPO_DIR / "datasets" / "dyno" / "session.toml"
 TRUTH = json.loads((REPO_DIR / "datasets" / "dyno" / "truth.json").read_text())

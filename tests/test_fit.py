@@ -1,4 +1,4 @@
-"""trackkit.fit: least squares over simulator parameters, CIs from the Jacobian, the fitted config."""
+"""trackkit.fitting: least squares over simulator parameters, CIs from the Jacobian, the fitted config."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from trackkit.analysis.compare import Side
 from trackkit.config import load_robot
 from trackkit.errors import InputError
-from trackkit.fit import fit_trials, param_key, toml_dumps, write_fit
+from trackkit.fitting import fit_trials, param_key, toml_dumps, write_fit
 from trackkit.trial import make_trial, write_trial
 
 

@@ -151,7 +151,7 @@ def _run_compare(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
 
 
 def _run_fit(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
-    from trackkit.fit import fit_trials, write_fit
+    from trackkit.fitting import fit_trials, write_fit
 
     robot_sets, _ = split_overrides(params.get("set") or {})
     names = params.get("params") or ["added_mass_scale", "thrust_scale", "drag_scale"]
@@ -289,7 +289,7 @@ KINDS: dict[str, JobKind] = {
             "start": "grid",
         },
         files=("measured", "robot"),
-        doc="fit simulator parameters to measured trials (trackkit.fit); results: values, CIs, residuals",
+        doc="fit simulator parameters to measured trials (trackkit.fitting); results: values, CIs, residuals",
     ),
     "track": JobKind(
         _run_track,

@@ -1,8 +1,8 @@
 """Robot and protocol configuration: typed, validated once, at the edge.
 
 The robot (``trackkit/data/robot.toml`` is the paper's robot, the default) and
-the experiment protocols (``protocols/*.toml``) are TOML files. They load into
-frozen dataclasses; a missing or wrong-typed field is a one-line
+the experiment protocols (``protocols/*.toml``, bundled as ``trackkit/protocols``)
+are TOML files. They load into frozen dataclasses; a missing or wrong-typed field is a one-line
 :class:`~trackkit.errors.InputError` naming the field and the file.
 
 Both the simulator (as its command schedule) and the analyses (as the expected
@@ -17,14 +17,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from trackkit.bundled import bundled_path
 from trackkit.constants import RHO_AIR_KG_M3, RHO_WATER_KG_M3
 from trackkit.errors import InputError
 from trackkit.schema import build, read_toml, set_dotted
 
-PACKAGE_DIR = Path(__file__).resolve().parent
-REPO_DIR = PACKAGE_DIR.parent
-DEFAULT_ROBOT = PACKAGE_DIR / "data" / "robot.toml"
-PROTOCOL_DIR = REPO_DIR / "protocols"
+DEFAULT_ROBOT = bundled_path("data", "robot.toml")
+PROTOCOL_DIR = bundled_path("protocols")
 BUNDLED_PROTOCOLS = (
     "dyno_bollard",
     "sine_pivot",

@@ -696,8 +696,8 @@ def load_session(path: str | Path) -> Session:
 
     Examples
     --------
-    >>> from trackkit.config import REPO_DIR
-    >>> s = load_session(REPO_DIR / "datasets" / "dyno" / "session.toml")
+    >>> from trackkit.bundled import bundled_path
+    >>> s = load_session(bundled_path("datasets", "dyno", "session.toml"))
     >>> len(s.run), s.protocol
     (6, 'dyno_bollard')
     """

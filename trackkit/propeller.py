@@ -61,10 +61,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from trackkit.bundled import bundled_path
 from trackkit.constants import G_M_S2, RHO_WATER_KG_M3
 from trackkit.errors import InputError
 
-TABLE_PATH = Path(__file__).resolve().parent / "data" / "bseries_oo1975.toml"
+TABLE_PATH = bundled_path("data", "bseries_oo1975.toml")
 
 NU_WATER_M2_S = 1.0e-6
 """Kinematic viscosity of fresh water near 20 °C."""

@@ -2,20 +2,26 @@
 
 Each module here defines ``register(app)`` that adds its command(s) to the
 ``trackkit`` app; :func:`build_app` discovers them. No science lives here.
+:data:`app` (the console script ``trackkit = "trackkit.cli:app"``) is built on
+first use, so importing one command module does not build the whole app.
 """
 
 from __future__ import annotations
 
 import importlib
 import pkgutil
+from typing import Any
 
 import typer
+
+from trackkit.quiet import quiet_process
 
 
 def build_app() -> typer.Typer:
     """Create the ``trackkit`` Typer app with every command module registered."""
     from trackkit.cli import common
 
+    quiet_process()  # the CLI owns the process: OpenCV's log and numpy's RuntimeWarnings off
     app = typer.Typer(
         name="trackkit",
         help="Experiment data and video tracking for the palm-scale swim-and-breach robot.",
@@ -34,3 +40,15 @@ def build_app() -> typer.Typer:
         if callable(register):
             register(app)
     return app
+
+
+_APP: list[typer.Typer] = []
+
+
+def __getattr__(name: str) -> Any:
+    """``trackkit.cli.app``: the app, built once on first access."""
+    if name == "app":
+        if not _APP:
+            _APP.append(build_app())
+        return _APP[0]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -47,7 +47,7 @@ def fit(
     json: JsonOpt = False,
 ) -> None:
     """Least squares on the aligned trajectories; fitted values with 95 % CIs, residual before/after."""
-    from trackkit.fit import fit_trials, write_fit
+    from trackkit.fitting import fit_trials, write_fit
     from trackkit.report.compare import fit_figures
     from trackkit.report.tables import text_table
 

@@ -145,7 +145,7 @@ def write_comparison(result: Comparison, out_dir: str | Path) -> list[Path]:
 def fit_figures(result: Any, out_dir: str | Path, *, prefix: str = "fit") -> list[Path]:
     """Overlay each measured trial with its simulation before and after the fit (z(x) and pitch(t)).
 
-    ``result`` is a :class:`trackkit.fit.FitResult`; each simulation is aligned
+    ``result`` is a :class:`trackkit.fitting.FitResult`; each simulation is aligned
     onto its trial by the event the fit used.
     """
     import matplotlib
@@ -209,11 +209,12 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
 
     import sim2d
     from trackkit.analysis.compare import compare
-    from trackkit.config import REPO_DIR, load_protocol, load_robot
+    from trackkit.bundled import bundled_path
+    from trackkit.config import load_protocol, load_robot
     from trackkit.demo import DemoSection
-    from trackkit.fit import DEFAULT_PARAMS, fit_trials, param_key, write_fit
+    from trackkit.fitting import DEFAULT_PARAMS, fit_trials, param_key, write_fit
 
-    data_dir = REPO_DIR / "datasets" / "measured_leap"
+    data_dir = bundled_path("datasets", "measured_leap")
     out = Path(out_dir) / "compare_fit"
     robot = load_robot(robot_path)
     run = sim2d.simulate(load_protocol("leap"), robot, seed=0)

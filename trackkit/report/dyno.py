@@ -270,7 +270,8 @@ def write_thrust_stand_report(summary: dict[str, Any], out_dir: str | Path) -> l
 
 def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool = True):
     """The demo's dynamometer part: the bundled session's report and the model figures."""
-    from trackkit.config import REPO_DIR, load_robot
+    from trackkit.bundled import bundled_path
+    from trackkit.config import load_robot
     from trackkit.demo import DemoSection
     from trackkit.dyno import analyse_session
     from trackkit.report.tables import text_table
@@ -278,7 +279,7 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     start = time.perf_counter()
     robot = load_robot(robot_path)
     folder = Path(out_dir) / "dyno"
-    result = analyse_session(REPO_DIR / "datasets" / "dyno" / "session.toml", robot=robot)
+    result = analyse_session(bundled_path("datasets", "dyno", "session.toml"), robot=robot)
     files = write_session_report(result, folder, robot=robot)
     files += model_figures(folder, motor=robot.motor, diameters_mm=np.arange(10.0, 30.01, 0.5))
     rows = run_rows(result)

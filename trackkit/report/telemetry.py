@@ -17,12 +17,12 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from trackkit.atomic import atomic_path, write_json, write_text
+from trackkit.bundled import bundled_path
 from trackkit.report.tables import markdown_table, text_table
 from trackkit.trial import Trial
 
 TAP_COLOR = "#ff69b4"
-REPO_DIR = Path(__file__).resolve().parents[2]
-BUNDLED_DIR = REPO_DIR / "datasets" / "telemetry"
+BUNDLED_DIR = bundled_path("datasets", "telemetry")
 
 
 def save_figure(fig: Figure, path: Path) -> Path:

@@ -18,6 +18,7 @@ import numpy as np
 
 from trackkit.analysis import leap, swim
 from trackkit.atomic import atomic_path, write_json
+from trackkit.bundled import bundled_path
 from trackkit.report.tables import markdown_table
 from trackkit.trial import write_trial
 
@@ -218,7 +219,7 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     from trackkit.vision.track import TrackOptions, track_video
 
     robot = load_robot(robot_path)
-    here = Path(__file__).resolve().parents[2] / "datasets" / "video"
+    here = bundled_path("datasets", "video")
     md, console, summary, files = [], [], {}, []
     for name in ("side_leap", "top_turn"):
         video = here / f"{name}.mp4"

@@ -139,6 +139,15 @@ class TrackResult:
     info: dict[str, Any]
     background: np.ndarray | None = None
 
+    @property
+    def quality(self) -> dict[str, Any]:
+        """How well the target was followed: frame counts, segments, tracked fraction, warnings."""
+        keys = ("frames", "frames_tracked", "frames_interpolated", "frames_lost", "segments", "warnings")
+        out = {k: self.info[k] for k in keys if k in self.info}
+        frames = int(self.info.get("frames") or 0)
+        out["tracked_fraction"] = float(self.info.get("frames_tracked", 0)) / frames if frames else 0.0
+        return out
+
 
 # ----------------------------------------------------------------------------- silhouette offset
 def _render_clean(robot: Robot, view: str, s: float, ang: float, dx: float, dy: float):

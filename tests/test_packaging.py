@@ -1,0 +1,131 @@
+"""Packaging: outputs' file modes, bundled resources, the console entry points, quiet libraries."""
+
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trackkit.atomic import atomic_open, atomic_path, write_json, write_text
+
+REPO_DIR = Path(__file__).resolve().parents[1]
+
+
+def _mode(path: Path) -> int:
+    return stat.S_IMODE(path.stat().st_mode)
+
+
+@pytest.fixture
+def umask():
+    """Set the process umask for a test and restore it after."""
+    old = os.umask(0o022)
+    os.umask(old)
+
+    def set_mask(mask: int) -> None:
+        os.umask(mask)
+
+    yield set_mask
+    os.umask(old)
+
+
+@pytest.mark.parametrize("mask, expected", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_new_outputs_get_the_mode_open_would_give(tmp_path, umask, mask, expected):
+    umask(mask)
+    with open(tmp_path / "plain.txt", "w") as f:  # what open() gives is the reference
+        f.write("x")
+    write_text(tmp_path / "a.txt", "hello")
+    write_json(tmp_path / "b.json", {"a": 1})
+    with atomic_open(tmp_path / "c.bin", "wb") as f:
+        f.write(b"\x00")
+    with atomic_path(tmp_path / "d.csv") as tmp:
+        tmp.write_text("t_s\n0\n")
+    assert _mode(tmp_path / "plain.txt") == expected
+    for name in ("a.txt", "b.json", "c.bin", "d.csv"):
+        assert _mode(tmp_path / name) == expected, name
+
+
+def test_overwriting_keeps_the_old_files_mode(tmp_path, umask):
+    umask(0o022)
+    target = tmp_path / "report.md"
+    write_text(target, "one")
+    os.chmod(target, 0o640)
+    write_text(target, "two")
+    assert target.read_text() == "two"
+    assert _mode(target) == 0o640
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".tmp-")]
+
+
+def test_bundled_files_load_from_the_package_not_the_checkout():
+    from trackkit.bundled import bundled_path
+    from trackkit.config import BUNDLED_PROTOCOLS, load_protocol, load_robot
+
+    package_dir = Path(__import__("trackkit").__file__).parent
+    for name in BUNDLED_PROTOCOLS:
+        assert load_protocol(name).name == name
+    assert load_robot().source.startswith(str(package_dir))
+    samples = ("dyno/session.toml", "telemetry/truth.json", "video/side_leap.mp4", "measured_leap/track.csv")
+    for sample in samples:
+        assert bundled_path("datasets", *sample.split("/")).is_file(), sample
+    # the package's copies are the repository's top-level folders
+    leap = (package_dir / "protocols" / "leap.toml").read_bytes()
+    assert leap == (REPO_DIR / "protocols" / "leap.toml").read_bytes()
+    from trackkit.errors import InputError
+
+    with pytest.raises(InputError, match="bundled with trackkit"):
+        bundled_path("datasets", "nothing-here.csv")
+
+
+def test_pyproject_installs_no_top_level_cli_and_bundles_the_data():
+    import tomllib
+
+    conf = tomllib.loads((REPO_DIR / "pyproject.toml").read_text())
+    assert conf["project"]["scripts"]["trackkit"] == "trackkit.cli:app"
+    assert "py-modules" not in conf["tool"].get("setuptools", {})
+    data = conf["tool"]["setuptools"]["package-data"]["trackkit"]
+    for pattern in ("protocols/*.toml", "datasets/video/*", "datasets/dyno/*", "data/*.toml"):
+        assert pattern in data
+
+
+def test_python_dash_m_trackkit_runs_the_cli(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(REPO_DIR)}
+    done = subprocess.run(
+        [sys.executable, "-m", "trackkit", "info", "leap"], cwd=tmp_path, env=env,
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "leap" in done.stdout
+    assert done.stderr == ""
+
+
+def test_quiet_hides_numpy_runtime_warnings_but_restores_the_callers_filters():
+    from trackkit.quiet import quiet
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with quiet():
+            np.log(np.zeros(1))
+            np.nanmean(np.array([np.nan]))
+        assert caught == []
+        np.log(np.zeros(1))  # outside: the caller's filters again
+        assert [w.category for w in caught] == [RuntimeWarning]
+
+
+def test_tracking_a_video_prints_no_opencv_log(tmp_path):
+    video = REPO_DIR / "datasets" / "video" / "side_leap.mp4"
+    env = {**os.environ, "PYTHONPATH": str(REPO_DIR)}
+    for key in ("OPENCV_LOG_LEVEL", "OPENCV_FFMPEG_LOGLEVEL"):
+        env.pop(key, None)
+    code = "from trackkit.vision.source import VideoSource; print(sum(1 for _ in VideoSource(%r).frames()))"
+    done = subprocess.run(
+        [sys.executable, "-c", "import trackkit; " + code % str(video)], cwd=tmp_path, env=env,
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert int(done.stdout) > 10
+    assert "WARN" not in done.stderr and done.stderr == ""
