@@ -1,4 +1,10 @@
-"""Shared fixtures: paths to the real data in ../shared (tests skip when absent)."""
+"""Shared fixtures: paths to the real data in ../shared (tests skip when absent), expensive runs once.
+
+Expensive results are session-scoped fixtures so that each runs at most once per
+``pytest`` session. The slow end-to-end cases carry ``@pytest.mark.slow``: the
+default run (``python -m pytest -q``) skips them, ``python -m pytest -q -m slow``
+runs only them (``.ci/run`` runs both).
+"""
 
 from __future__ import annotations
 
@@ -24,3 +30,20 @@ def shared_file(*parts: str) -> Path:
     if not path.is_file():
         pytest.skip(f"{path} is absent")
     return path
+
+
+@pytest.fixture(scope="session")
+def demo_run(tmp_path_factory):
+    """The full demo, run once per session: ``(out_dir, sections)``."""
+    from trackkit.demo import run_demo
+
+    out = tmp_path_factory.mktemp("demo")
+    return out, run_demo(out)
+
+
+@pytest.fixture(scope="session")
+def paper(tmp_path_factory):
+    """``sim2d.paper.paper_table()`` with the bundled robot, computed once per session."""
+    from sim2d.paper import paper_table
+
+    return paper_table()

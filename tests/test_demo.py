@@ -51,15 +51,9 @@ def _parse(path: Path) -> _Page:
     return page
 
 
-@pytest.fixture(scope="module")
-def demo_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("demo")
-    sections = run_demo(out)
-    return out, sections
-
-
-def test_demo_writes_one_html_report(demo_out):
-    out, sections = demo_out
+@pytest.mark.slow
+def test_demo_writes_one_html_report(demo_run):
+    out, sections = demo_run
     assert len(sections) == len(SECTIONS)
     assert [s.error for s in sections] == [None] * len(sections), [s.error for s in sections]
     page = _parse(out / "index.html")
@@ -114,10 +108,10 @@ def test_index_links_figures_beside_it(tmp_path):
         {"n": 3, "nested": {"v": 1.5}},
         [fig, shown, table],
     )
-    path = write_index(tmp_path, [s], timings_s={"Fig <test>": 0.25}, notice="synthetic data")
+    path = write_index(tmp_path, [s], timings_s={"Fig <test>": 0.26}, notice="synthetic data")
     page = _parse(path)
     assert sorted(page.images) == ["b.png", "figs/a.png"]
-    assert page.rows[0][:3] == ["Fig <test>", "ok", "0.2"] or page.rows[0][:3] == ["Fig <test>", "ok", "0.3"]
+    assert page.rows[0][:3] == ["Fig <test>", "ok", "0.3"]
     assert "n = 3; nested.v = 1.5" in page.rows[0]
     s.summary["headline"] = "one line"
     page = _parse(write_index(tmp_path, [s], timings_s={"Fig <test>": 0.25}))
@@ -136,8 +130,9 @@ def test_markdown_subset():
     ]
 
 
-def test_compare_fit_section_on_the_measured_leap(demo_out):
-    out, sections = demo_out
+@pytest.mark.slow
+def test_compare_fit_section_on_the_measured_leap(demo_run):
+    out, sections = demo_run
     section = next(s for s in sections if s.title.startswith("Measured vs simulated leap"))
     assert "synthetic" in section.markdown
     summary = section.summary

@@ -11,9 +11,9 @@ from trackkit.config import load_protocol, load_robot
 from trackkit.errors import InputError
 
 
-@pytest.fixture(scope="module")
-def table():
-    return paper_table()
+@pytest.fixture
+def table(paper):
+    return paper  # the session's one paper_table() (tests/conftest.py)
 
 
 def test_every_row_names_point_instant_and_kind(table):
@@ -65,7 +65,10 @@ def test_paper_files_and_protocol_overrides_rejected(tmp_path, table):
         paper_table(sets={"initial.z_mm": -50.0})
 
 
-def test_demo_section_writes_runs_and_table(tmp_path):
+def test_demo_section_writes_runs_and_table(tmp_path, table, monkeypatch):
+    import sim2d.paper
+
+    monkeypatch.setattr(sim2d.paper, "paper_table", lambda **kwargs: table)  # computed once per session
     section = demo_section(tmp_path)
     assert section.title == "Simulator (sim2d)" and "leap" in section.summary["runs"]
     assert (tmp_path / "sim" / "leap" / "telemetry.csv").exists()

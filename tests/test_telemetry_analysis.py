@@ -101,11 +101,11 @@ def test_taps_times_excursions_and_recovery(name):
         # sampled at ~70 Hz, the log's peak can miss the plant's by 1 - cos(ω dt / 2) (< 3 %)
         assert found == pytest.approx(true, abs=0.05 + 0.03 * true)
     for found, true in zip(m["recovery_s"], truth["recovery_s"], strict=True):
-        if truth["case"] == "controlled":
-            assert found is not None and abs(found - true) < 0.05
+        if found is None:
+            # only an uncontrolled plant still ringing just before the next tap may be missed by the log
+            assert truth["case"] == "uncontrolled" and true > 1.5
         else:
-            # still ringing at the next tap: the sampled answer is null or within the last half-period
-            assert found is None or found > 1.5
+            assert abs(found - true) < 0.05
 
 
 def test_taps_reduction_factor_against_the_uncontrolled_baseline():

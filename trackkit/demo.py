@@ -107,9 +107,11 @@ def run_demo(
 
     Examples
     --------
+    The full demo takes a while; ``tests/test_demo.py`` runs it (``-m slow``).
+
     >>> import tempfile
-    >>> sections = run_demo(tempfile.mkdtemp())
-    >>> sections[0].title
+    >>> sections = run_demo(tempfile.mkdtemp())  # doctest: +SKIP
+    >>> sections[0].title  # doctest: +SKIP
     'Robot and protocols'
     """
     load_robot(robot_path)  # a bad --robot is the user's input error: fail before writing anything

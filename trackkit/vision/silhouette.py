@@ -172,8 +172,8 @@ def silhouette_moments(robot: Robot, view: str, *, rudder_deg: float = 0.0) -> M
     --------
     >>> from trackkit.config import load_robot
     >>> m = silhouette_moments(load_robot(), "side")
-    >>> m.centroid_mm[0] < 0 < m.skew_x_mm3 or m.skew_x_mm3 < 0   # appendages pull the centroid aft
-    True
+    >>> bool(m.centroid_mm[0] < 0), bool(m.skew_x_mm3 < 0)   # appendages pull the centroid aft
+    (True, True)
     """
     key = (
         repr(robot.hull),
