@@ -163,7 +163,7 @@ def _setup_target(side: Side, protocol: Any, sim: Side, window_s: tuple[float, f
     al = align(side, sim, event="auto", protocol=protocol)
     shifted = sim.shifted(al["offset_s"])
     meas = _channel_data(side, al["t_a_s"])
-    pitch_column = meas.pop("pitch_column", "pitch_deg")
+    pitch_column = str(meas.pop("pitch_column", "pitch_deg"))
     simc = _channel_data(shifted, al["t_a_s"], pitch_column)
     target = _Target(side, protocol, pitch_column=pitch_column)
     for name, (t, y) in meas.items():

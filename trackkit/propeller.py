@@ -76,19 +76,25 @@ REYNOLDS_WARN_BELOW = 2.0e5
 
 
 class MotorLike(Protocol):
-    """Anything with the motor line of ``trackkit.config.Motor``."""
+    """Anything with the motor line of ``trackkit.config.Motor`` (read-only, as frozen dataclasses)."""
 
-    stall_torque_mNm: float
-    no_load_rpm: float
+    @property
+    def stall_torque_mNm(self) -> float: ...
+    @property
+    def no_load_rpm(self) -> float: ...
 
 
 class PropellerLike(Protocol):
-    """Anything with the fields of ``trackkit.config.Propeller``."""
+    """Anything with the fields of ``trackkit.config.Propeller`` (read-only, as frozen dataclasses)."""
 
-    blades: int
-    diameter_mm: float
-    pitch_ratio: float
-    area_ratio: float
+    @property
+    def blades(self) -> int: ...
+    @property
+    def diameter_mm(self) -> float: ...
+    @property
+    def pitch_ratio(self) -> float: ...
+    @property
+    def area_ratio(self) -> float: ...
 
 
 # ----------------------------------------------------------------------------- the table

@@ -109,7 +109,7 @@ def _describe(tp: Any) -> str:
 
 def _convert(tp: Any, value: Any, origin: str, name: str) -> Any:
     org = get_origin(tp)
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise _fail(origin, name, "a table", value)
         hints = get_type_hints(tp)

@@ -112,9 +112,12 @@ def _sweep(protocol, case, robot, sets, seed, spec, jobs, out, json, quiet) -> N
     if jobs is not None and jobs < 1:
         raise InputError(f"--jobs: expected >= 1, found {jobs}")
     bar = progress(iter(range(len(values))), total=len(values), label="sweep", quiet=quiet)
+
+    def tick() -> None:
+        next(bar, None)
+
     rows = run_sweep(
-        protocol, key, values, case=case, robot_path=robot, sets=sets, seed=seed, jobs=jobs,
-        on_done=lambda: next(bar, None),
+        protocol, key, values, case=case, robot_path=robot, sets=sets, seed=seed, jobs=jobs, on_done=tick,
     )  # fmt: skip
     for _ in bar:  # close the bar
         pass

@@ -96,6 +96,7 @@ def overlay_figures(result: Comparison, out_dir: str | Path, *, prefix: str = "c
         fig, ax = plt.subplots(figsize=(6.4, 3.6))
         for side, label, color, style in sides:
             tr = side.track
+            assert tr is not None  # checked above
             x = tr.column("x_mm")
             ok = np.isfinite(x)
             x0 = float(np.interp(t_event, tr.t_s[ok], x[ok]))

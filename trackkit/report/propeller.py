@@ -54,7 +54,7 @@ def torque_match_figure(
     path: Path,
     *,
     motor: MotorLike,
-    diameters_mm: Sequence[float],
+    diameters_mm: Sequence[float] | np.ndarray,
     blades: Sequence[int] = (2, 3),
     pitch_ratio: float = 0.6,
     area_ratio: float = 0.40,

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.projections.polar import PolarAxes
 
 from trackkit.atomic import atomic_path, write_json, write_text
 from trackkit.bundled import bundled_path
@@ -143,7 +144,7 @@ def taps_rows(results: Sequence[dict[str, Any]], names: Sequence[str]) -> list[d
 def step_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str, Any]], names: Sequence[str]):
     """The paper's polar pitch-vs-time figure: angle = pitch estimate, radius = time since the step."""
     fig = Figure(figsize=(6.5, 5.5))
-    ax = fig.add_subplot(projection="polar")
+    ax: PolarAxes = fig.add_subplot(projection="polar")  # type: ignore[assignment]
     colors = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]
     rmax = 0.0
     for i, (tr, r, name) in enumerate(zip(trials, results, names, strict=True)):

@@ -137,7 +137,7 @@ def write_overlay(result, video: str | Path, path: str | Path, robot=None) -> Pa
                     break
                 if writer is None:
                     writer = cv2.VideoWriter(
-                        str(tmp), cv2.VideoWriter_fourcc(*code), fps, (img.shape[1], img.shape[0])
+                        str(tmp), cv2.VideoWriter.fourcc(*code), fps, (img.shape[1], img.shape[0])
                     )
                 if k in d.index and d.at[k, "flag"] != "lost":
                     x, y, a = (
