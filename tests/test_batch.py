@@ -196,6 +196,7 @@ def test_bad_scheduler_address_is_an_input_error(manifest):
         run_batch(manifest, scheduler="localhost:8786")
 
 
+@pytest.mark.slow  # a local Dask cluster end to end (CI runs it with -m slow)
 def test_dask_cluster_gives_the_same_table(manifest, tmp_path):
     distributed = pytest.importorskip("distributed")
     tel = REPO / "datasets" / "telemetry"

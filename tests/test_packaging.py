@@ -129,3 +129,18 @@ def test_tracking_a_video_prints_no_opencv_log(tmp_path):
     assert done.returncode == 0, done.stderr
     assert int(done.stdout) > 10
     assert "WARN" not in done.stderr and done.stderr == ""
+
+
+def test_the_cli_process_shows_no_numpy_runtime_warnings(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(REPO_DIR)}
+    env.pop("PYTHONWARNINGS", None)
+    noisy = "import numpy as np; np.log(np.zeros(1))"
+
+    def stderr_of(code: str) -> str:
+        args = [sys.executable, "-c", code]
+        done = subprocess.run(args, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        return done.stderr
+
+    assert "RuntimeWarning" in stderr_of(noisy)  # the control: numpy does warn
+    assert stderr_of("import trackkit.cli as cli; cli.app; " + noisy) == ""
