@@ -51,7 +51,7 @@ if str(REPO) not in sys.path:
 
 from trackkit.atomic import write_json  # noqa: E402
 from trackkit.config import Protocol, Robot, load_protocol, load_robot  # noqa: E402
-from trackkit.control import Firmware, is_idle  # noqa: E402
+from trackkit.control import Firmware, ImuMap, is_idle  # noqa: E402
 from trackkit.io.telemetry import write_telemetry  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "telemetry"
@@ -105,8 +105,20 @@ def jittered_times_ms(duration_s: float, rng: np.random.Generator) -> np.ndarray
     return t[t < duration_s * 1000.0]
 
 
-def imu_counts(t_s, pitch_deg, lin_acc_g, noise: Noise, rng) -> np.ndarray:
-    """Raw counts: gravity direction + linear acceleration (body x, z), mean-rate gyro, noise."""
+def gyro_pitch_sign(robot: Robot) -> int:
+    """Sign of the nose-up rate on ``gy``, from ``robot.imu`` (the generator writes the rate there)."""
+    imu = ImuMap.from_robot(robot)
+    if imu.rate_index != 4:
+        raise ValueError(f"make_telemetry: expected the pitch rate on gy, found {robot.imu.pitch_rate_axis}")
+    return imu.rate_sign
+
+
+def imu_counts(t_s, pitch_deg, lin_acc_g, noise: Noise, rng, rate_sign: int = -1) -> np.ndarray:
+    """Raw counts: gravity direction + linear acceleration (body x, z), mean-rate gyro, noise.
+
+    The board is right-handed, x forward, y left, z up: the nose-up rate reads on
+    ``gy`` with ``rate_sign`` (-1: ``robot.imu.pitch_rate_axis = "-gy"``).
+    """
     th = np.radians(pitch_deg)
     ax = np.sin(th) + lin_acc_g[:, 0] + rng.normal(0, noise.accel_g, len(t_s))
     ay = rng.normal(0, noise.accel_g, len(t_s))
@@ -116,7 +128,7 @@ def imu_counts(t_s, pitch_deg, lin_acc_g, noise: Noise, rng) -> np.ndarray:
     rate[0] = rate[1] if len(t_s) > 1 else 0.0
     bx, by, bz = noise.gyro_bias_deg_s
     gx = bx + rng.normal(0, noise.gyro_deg_s, len(t_s))
-    gy = rate + by + rng.normal(0, noise.gyro_deg_s, len(t_s))
+    gy = rate_sign * rate + by + rng.normal(0, noise.gyro_deg_s, len(t_s))
     gz = bz + rng.normal(0, noise.gyro_deg_s, len(t_s))
     counts = np.column_stack(
         [ax * G_COUNTS, ay * G_COUNTS, az * G_COUNTS, gx * GYRO_LSB, gy * GYRO_LSB, gz * GYRO_LSB]
@@ -232,7 +244,7 @@ def sine_log(
     pitch = np.where(
         insine, abs(h) * amp * np.sin(2 * math.pi * f * tau + np.angle(h)) * smoothstep(tau * f), 0.0
     )
-    counts = imu_counts(t, pitch, np.zeros((len(t), 2)), Noise(), rng)
+    counts = imu_counts(t, pitch, np.zeros((len(t), 2)), Noise(), rng, gyro_pitch_sign(robot))
     log = run_firmware_log(t_ms, counts, sched, robot)
     if drops:
         log = drop_packets(log, [], rng)
@@ -292,6 +304,7 @@ def pivot_taps_log(case: str, seed: int, robot: Robot, drops: bool, band_deg: fl
     w0 = 2 * math.pi * plant.f0_hz
     tap_acc = plant.tap_rate_jump_deg_s / plant.tap_width_s
     fw = Firmware(robot)
+    rate_sign = gyro_pitch_sign(robot)
     th = om = 0.0
     duty = (0.0, 0.0)
     fine_t, fine_th = [0.0], [0.0]
@@ -317,7 +330,7 @@ def pivot_taps_log(case: str, seed: int, robot: Robot, drops: bool, band_deg: fl
         lin = (2.5, -1.0) if any(t[k - 1] < tk <= t[k] for tk in taps) and k > 0 else (0.0, 0.0)
         r = math.radians(th)
         acc_g = np.array([math.sin(r) + lin[0], 0.0, math.cos(r) + lin[1]]) + n_acc[k]
-        gyro = np.array([0.0, rate, 0.0]) + n_gyro[k]
+        gyro = np.array([0.0, rate_sign * rate, 0.0]) + n_gyro[k]
         counts[k] = np.clip(np.round(np.r_[acc_g * G_COUNTS, gyro * GYRO_LSB]), -32768, 32767)
         srow = sched.iloc[k]
         out = fw.step(
@@ -384,7 +397,7 @@ def step_log(case: str, zeta, wn, gain, y0, seed, robot, drops):
     lin = np.zeros((len(t), 2))
     burst = (t >= ts0) & (t < ts0 + 0.2)  # thrust surge at the onset: |f| > 1.15 g, the gate rejects it
     lin[burst, 0] = 0.6
-    counts = imu_counts(t, pitch, lin, Noise(), rng)
+    counts = imu_counts(t, pitch, lin, Noise(), rng, gyro_pitch_sign(robot))
     log = run_firmware_log(t_ms, counts, sched, robot)
     if drops:
         log = drop_packets(log, [ts0, ts1], rng)

@@ -13,8 +13,9 @@ LSB/g and LSB/(°/s), and saturates at the configured range (±2 g, ±250 °/s).
 
 Axes follow ``robot.imu``: the body x (forward) and z (up) components go to the
 channels named by ``accel_pitch_x``/``accel_pitch_z`` (with their signs), the
-pitch rate to ``pitch_rate_axis``, so :func:`trackkit.control.imu_inputs`
-recovers pitch ``atan2(f_x, f_z)`` and the nose-up rate. The out-of-plane
+nose-up pitch rate to ``pitch_rate_axis`` (``-gy`` on the right-handed x-forward,
+y-left, z-up board), so :func:`trackkit.control.imu_inputs` recovers pitch
+``atan2(f_x, f_z)`` and the nose-up rate. The out-of-plane
 channels read noise and bias only.
 """
 

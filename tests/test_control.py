@@ -27,15 +27,16 @@ LSB = 131.0
 
 
 def level(pitch_deg: float, rate_deg_s: float = 0.0, fnorm_g: float = 1.0) -> list[float]:
-    """Raw counts of a body at ``pitch_deg`` turning at ``rate_deg_s`` (+gy nose-up)."""
+    """Raw counts of a body at ``pitch_deg`` turning at ``rate_deg_s`` (-gy nose-up)."""
     th = math.radians(pitch_deg)
-    return [fnorm_g * G * math.sin(th), 0.0, fnorm_g * G * math.cos(th), 0.0, rate_deg_s * LSB, 0.0]
+    return [fnorm_g * G * math.sin(th), 0.0, fnorm_g * G * math.cos(th), 0.0, -rate_deg_s * LSB, 0.0]
 
 
 def test_imu_inputs_follow_the_config_axes():
-    robot = load_robot(overrides={"imu.pitch_rate_axis": "-gz", "imu.accel_pitch_x": "-ay"})
+    # board turned 90 deg about z: body x = -ay, z = +az, y = z × x = +ax, nose-up = -gx
+    robot = load_robot(overrides={"imu.pitch_rate_axis": "-gx", "imu.accel_pitch_x": "-ay"})
     imu = ImuMap.from_robot(robot)
-    rate, acc, fnorm = imu_inputs((0, -G / 2, G / 2, 0, 0, -262), imu)
+    rate, acc, fnorm = imu_inputs((0, -G / 2, G / 2, -262, 0, 0), imu)
     assert rate == pytest.approx(2.0)
     assert acc == pytest.approx(45.0)
     assert fnorm == pytest.approx(math.sqrt(0.5))
@@ -106,7 +107,8 @@ def test_tilt_gate_catches_a_thrust_surge_the_norm_gate_misses():
     surge = np.where((t >= 1) & (t < 1.6), 0.15, 0.0)
     rate = np.r_[0.0, np.diff(truth) / np.diff(t)]  # the mean rate over each interval
     th = np.radians(truth)
-    raw = np.column_stack([G * (np.sin(th) + surge), 0 * t, G * np.cos(th), 0 * t, LSB * rate, 0 * t]).round()
+    gy = -LSB * rate  # nose-up on -gy
+    raw = np.column_stack([G * (np.sin(th) + surge), 0 * t, G * np.cos(th), 0 * t, gy, 0 * t]).round()
     plain = run_filter(t, raw, cfg=FilterConfig(tilt_gate_deg=None))
     gated = run_filter(t, raw, cfg=FilterConfig(tilt_gate_deg=5.0))
     surge_f = plain.f_norm_g[surge > 0]
@@ -220,8 +222,9 @@ def test_filter_on_real_pendulum_is_no_worse_than_published_peers():
     truth = peers["vicon_swing_deg"].to_numpy()
     # m/s² and rad/s in, so the "counts" scale is 9.80665 per g and pi/180 per deg/s. The pitch
     # sign of the peers (gyro-integrated about +z) makes the accelerometer pitch atan2(-x, z): a
-    # mounting difference, set through the same ImuMap a robot config gives.
-    robot = load_robot(overrides={"imu.accel_pitch_x": "-ax"})
+    # mounting difference (the board turned 180 deg about z: -ax, +az, +gy, still right-handed),
+    # set through the same ImuMap a robot config gives.
+    robot = load_robot(overrides={"imu.accel_pitch_x": "-ax", "imu.pitch_rate_axis": "+gy"})
     imu = ImuMap.from_robot(robot)
     imu = ImuMap(
         9.80665,

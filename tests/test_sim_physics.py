@@ -226,5 +226,5 @@ def test_imu_counts_specific_force_rate_and_saturation():
     assert settle(0.5 * G, 0.0, 0.0, 0.0)[:3] == (8192, 0, 16384)
     # a 3 g burst and a 300 deg/s spin saturate at the ±2 g / ±250 deg/s rails
     assert settle(3.0 * G, 0.0, 0.0, 0.0)[0] == 32767
-    assert settle(0.0, 0.0, 0.0, 300.0)[4] == 32767 and settle(0.0, 0.0, 0.0, -300.0)[4] == -32768
-    assert settle(0.0, 0.0, 0.0, 100.0)[4] == 100 * 131  # pitch rate on +gy
+    assert settle(0.0, 0.0, 0.0, 300.0)[4] == -32768 and settle(0.0, 0.0, 0.0, -300.0)[4] == 32767
+    assert settle(0.0, 0.0, 0.0, 100.0)[4] == -100 * 131  # nose-up rate on -gy (right-handed board)

@@ -40,7 +40,7 @@ def test_writer_is_exact_and_round_trips(tmp_path):
     tr = read_telemetry(path)
     assert tr.meta.source == "telemetry"
     assert tr.column("gy_deg_s")[1] == pytest.approx(10 / 131)
-    assert tr.column("pitch_rate_deg_s")[1] == pytest.approx(10 / 131)
+    assert tr.column("pitch_rate_deg_s")[1] == pytest.approx(-10 / 131)  # nose-up is -gy
     assert tr.column("accel_pitch_deg")[0] == pytest.approx(np.degrees(np.arctan2(2859, 16135)))
     assert tr.column("ax_g")[0] == pytest.approx(2859 / 16384)
     assert list(tr.data["phase"].unique()) == ["IDLE", "HOLD"]

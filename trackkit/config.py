@@ -145,6 +145,10 @@ class Imu:
 
     Pitch rate is ``pitch_rate_axis`` (nose-up positive); accelerometer pitch is
     ``atan2(accel_pitch_x, accel_pitch_z)``. Another mounting is a config change.
+    The triple must be right-handed: with body x forward and z up (the sensor
+    axes ``accel_pitch_x``/``accel_pitch_z``), body y = z × x points left, and a
+    nose-up rotation is a negative rotation about it, so ``pitch_rate_axis`` is
+    minus the sensor axis along z × x (``+ax, +az`` -> ``-gy``).
     """
 
     model: str
@@ -153,9 +157,45 @@ class Imu:
     accel_range_g: float
     gyro_range_deg_s: float
     dlpf_hz: float
-    pitch_rate_axis: Literal["+gx", "-gx", "+gy", "-gy", "+gz", "-gz"] = "+gy"
+    pitch_rate_axis: Literal["+gx", "-gx", "+gy", "-gy", "+gz", "-gz"] = "-gy"
     accel_pitch_x: Literal["+ax", "-ax", "+ay", "-ay", "+az", "-az"] = "+ax"
     accel_pitch_z: Literal["+ax", "-ax", "+ay", "-ay", "+az", "-az"] = "+az"
+
+    def check(self) -> str | None:
+        x, z = self.accel_pitch_x, self.accel_pitch_z
+        if x[1:] == z[1:]:
+            return f"expected accel_pitch_x and accel_pitch_z on different axes, found {x} and {z}"
+        want = nose_up_rate_axis(x, z)
+        if self.pitch_rate_axis != want:
+            return (
+                f"expected pitch_rate_axis {want!r} for a right-handed board with body x = {x}, "
+                f"z = {z} (nose-up = negative about y = z × x), found {self.pitch_rate_axis!r}"
+            )
+        return None
+
+
+def nose_up_rate_axis(accel_x: str, accel_z: str) -> str:
+    """The gyro axis (signed) that reads the nose-up pitch rate of a right-handed board.
+
+    ``accel_x``/``accel_z`` are the signed sensor axes along body x (forward) and z
+    (up); body y = z × x, and nose-up is a negative rotation about it.
+
+    Examples
+    --------
+    >>> nose_up_rate_axis("+ax", "+az")
+    '-gy'
+    >>> nose_up_rate_axis("+ay", "+ax")
+    '-gz'
+    """
+    axes = "xyz"
+    xi, zi = axes.index(accel_x[-1]), axes.index(accel_z[-1])
+    xs = 1 if accel_x[0] == "+" else -1
+    zs = 1 if accel_z[0] == "+" else -1
+    yi = 3 - xi - zi
+    # e_z × e_x = +e_y when (z, x, y) is a cyclic order of (0, 1, 2)
+    cyclic = (zi, xi, yi) in ((0, 1, 2), (1, 2, 0), (2, 0, 1))
+    y_sign = zs * xs * (1 if cyclic else -1)
+    return ("-" if y_sign > 0 else "+") + "g" + axes[yi]
 
 
 @dataclass(frozen=True)

@@ -7,10 +7,12 @@ The pieces, as the firmware runs them at every loop step ``k``:
 
 1. **Raw counts to physical units** (:func:`imu_inputs`). MPU-6050 counts are
    divided by ``robot.imu.accel_lsb_per_g`` / ``gyro_lsb_per_deg_s``. The pitch
-   rate is the gyro axis ``robot.imu.pitch_rate_axis`` (``"+gy"``: nose-up
-   positive); the accelerometer pitch is ``atan2(accel_pitch_x, accel_pitch_z)``
-   (``atan2(+ax, +az)``), and ``|f|`` the norm of the three accelerometer axes,
-   in g. Another mounting is a config change.
+   rate is the gyro axis ``robot.imu.pitch_rate_axis`` (``"-gy"``: nose-up
+   positive, a negative rotation about the left-pointing body y of the
+   right-handed x-forward, z-up board); the accelerometer pitch is
+   ``atan2(accel_pitch_x, accel_pitch_z)`` (``atan2(+ax, +az)``), and ``|f|``
+   the norm of the three accelerometer axes, in g. Another mounting is a
+   config change.
 2. **Complementary filter** (:func:`filter_step`)::
 
        dt    = t_k - t_{k-1}                      (from the timestamps)
@@ -114,7 +116,7 @@ class ImuMap:
     accel_lsb_per_g: float = 16384.0
     gyro_lsb_per_deg_s: float = 131.0
     rate_index: int = 4
-    rate_sign: int = 1
+    rate_sign: int = -1
     x_index: int = 0
     x_sign: int = 1
     z_index: int = 2
@@ -196,7 +198,7 @@ def imu_inputs(raw_counts, imu: ImuMap = ImuMap()) -> tuple[float, float, float]
 
     Examples
     --------
-    >>> imu_inputs((0, 0, 16384, 0, 131, 0))
+    >>> imu_inputs((0, 0, 16384, 0, -131, 0))
     (1.0, 0.0, 1.0)
     """
     a = imu.accel_lsb_per_g
@@ -406,7 +408,7 @@ def imu_inputs_array(raw_counts: np.ndarray, imu: ImuMap = ImuMap()):
 
     Examples
     --------
-    >>> r, a, f = imu_inputs_array(np.array([[0, 0, 16384, 0, 131, 0]]))
+    >>> r, a, f = imu_inputs_array(np.array([[0, 0, 16384, 0, -131, 0]]))
     >>> float(r[0]), float(a[0]), float(f[0])
     (1.0, 0.0, 1.0)
     """

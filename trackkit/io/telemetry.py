@@ -36,12 +36,12 @@ simulator writes its ``telemetry.csv`` with it.
 Examples
 --------
 >>> import pandas as pd, tempfile, pathlib
->>> frame = pd.DataFrame({"t_ms": [0, 14, 29], "ax": 0, "ay": 0, "az": 16384, "gx": 0, "gy": 131,
+>>> frame = pd.DataFrame({"t_ms": [0, 14, 29], "ax": 0, "ay": 0, "az": 16384, "gx": 0, "gy": -131,
 ...     "gz": 0, "pwm_top": 12.0, "pwm_bot": 12.0, "pwm_rud": 0.0, "phase": "HOLD",
 ...     "pitch_est": 0.0, "pitch_ref": 0.0, "u": 0.0})
 >>> path = write_telemetry(frame, pathlib.Path(tempfile.mkdtemp()) / "log.csv")
 >>> path.read_text().splitlines()[1]
-'0,0,0,16384,0,131,0,12.00,12.00,0.00,HOLD,0.0000,0.0000,0.0000'
+'0,0,0,16384,0,-131,0,12.00,12.00,0.00,HOLD,0.0000,0.0000,0.0000'
 >>> trial = read_telemetry(path)
 >>> trial.column("pitch_rate_deg_s").tolist(), trial.t_s.tolist()
 ([1.0, 1.0, 1.0], [0.0, 0.014, 0.029])
