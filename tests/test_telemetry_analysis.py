@@ -169,6 +169,29 @@ def test_replay_reproduces_logs_without_dropped_packets(name):
     assert r["u_max_diff"] < 2e-3  # kp * rounding of pitch_ref
 
 
+@pytest.mark.parametrize("name", ["pitchup_60.csv", "sine_A20_f1.csv"])
+def test_replay_resync_restarts_after_dropped_packets(name):
+    trial = read_telemetry(DATA / name)
+    q = trial.meta.extra["quality"]
+    plain = replay(trial, load_robot())
+    synced = replay(trial, load_robot(), resync=True)
+    # the gaps are the log's own: as many, and as many samples missing, as the quality report says
+    assert len(plain["gaps"]) == q["dropped_gaps"] >= 1 and plain["resync_samples"] == 0
+    assert sum(g["missing_est"] for g in synced["gaps"]) == q["dropped_packets_est"]
+    assert synced["resync_samples"] == q["dropped_gaps"]
+    # the lost steps make the plain replay drift; restarted from the logged estimate it falls to the
+    # log's 4-decimal rounding (5e-5 where it restarts, 5e-5 where it is compared)
+    assert plain["pitch_est_max_diff_deg"] > 0.2 and plain["u_max_diff"] > 2.0
+    assert synced["pitch_est_max_diff_deg"] < 1e-4
+    assert synced["u_max_diff"] < 2e-3
+
+
+def test_replay_resync_changes_nothing_without_gaps():
+    trial = read_telemetry(DATA / "taps_controlled.csv")
+    a, b = replay(trial, load_robot()), replay(trial, load_robot(), resync=True)
+    assert a["gaps"] == b["gaps"] == [] and np.array_equal(a["trace"]["u"], b["trace"]["u"])
+
+
 def test_replay_sees_a_firmware_change():
     trial = read_telemetry(DATA / "taps_controlled.csv")
     changed = replay(trial, load_robot(overrides={"controller.tau_s": 1.0}))

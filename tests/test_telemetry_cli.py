@@ -61,6 +61,9 @@ def test_replay_reports_differences_and_quality():
     assert res.exit_code == 0, res.output
     a, b = json.loads(res.stdout)
     assert a["pitch_est_max_diff_deg"] < 1e-4 and b["quality"]["dropped_gaps"] >= 1
+    synced = json.loads(run(["replay", str(DATA / "pitchup_60.csv"), "--resync", "--json"]).stdout)
+    assert synced["resync"] and synced["pitch_est_max_diff_deg"] < 1e-4 < b["pitch_est_max_diff_deg"]
+    assert [g["gap_ms"] for g in synced["gaps"]] == [g["gap_ms"] for g in b["gaps"]] != []
     text = run(["replay", str(DATA / "taps_controlled.csv")]).stdout
     assert "pitch_est_max_diff_deg" in text and "dropped packets" in text
 

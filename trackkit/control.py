@@ -440,6 +440,7 @@ def run_filter(
     cfg: FilterConfig = FilterConfig(),
     idle: np.ndarray | None = None,
     bias_deg_s: float = 0.0,
+    pitch_deg: float | None = None,
 ) -> FilterTrace:
     """Run the complementary filter over a whole log (identical to stepping :class:`Firmware`).
 
@@ -455,6 +456,9 @@ def run_filter(
         Samples where the gyro bias may adapt (default: none).
     bias_deg_s : float
         Initial bias estimate.
+    pitch_deg : float, optional
+        Estimate at the first sample (default: its accelerometer pitch, as the
+        firmware starts); replay's resync restarts from a logged estimate.
 
     Examples
     --------
@@ -472,7 +476,7 @@ def run_filter(
     used = np.empty(n, dtype=bool)
     if n == 0:
         return FilterTrace(pitch, bias, acc, fnorm, rate, used)
-    p, b, rej = float(acc[0]), float(bias_deg_s), 0.0
+    p, b, rej = float(acc[0] if pitch_deg is None else pitch_deg), float(bias_deg_s), 0.0
     pl, bl, ul = [p], [b], [True]
     step = filter_step
     for dtk, rk, ak, fk, ik in zip(

@@ -15,7 +15,18 @@ What the log does not say is taken as follows:
   throughout is taken as control off (listed in ``control_off_phases``).
 
 Dropped packets are steps the firmware took and the log lost, so a log with
-drops cannot be replayed exactly; the quality report is part of the result.
+drops cannot be replayed exactly; the quality report is part of the result, and
+``gaps`` lists every gap (a step longer than ``DROP_FACTOR`` = 2.5 median
+intervals, as in :func:`trackkit.io.telemetry.log_quality`): the time of the
+sample after it, its length and the samples it implies missing.
+
+**Resync** (``resync=True``): at the first sample after each gap the filter
+restarts from the *logged* estimate ``pitch_est`` (its gyro bias carried over,
+its tilt-gate timer reset), so the difference measures the firmware, not the
+lost steps. Those resync samples equal the log by construction and are left out
+of the max/RMS differences of pitch and ``u`` (the D term across a gap needs the
+lost estimate); ``resync_samples`` counts them. The PID integral runs on across
+the gap (``e·dt`` over the gap's length), exact while ``ki = 0``.
 """
 
 from __future__ import annotations
@@ -26,6 +37,7 @@ import numpy as np
 
 from trackkit.config import Protocol, Robot
 from trackkit.control import FilterConfig, ImuMap, PidConfig, is_idle, run_filter, run_pid
+from trackkit.io.telemetry import DROP_FACTOR
 from trackkit.trial import Trial
 
 RAW_COLUMNS = ("ax_counts", "ay_counts", "az_counts", "gx_counts", "gy_counts", "gz_counts")
@@ -54,22 +66,63 @@ def control_flags(trial: Trial, protocol: Protocol | None = None) -> tuple[np.nd
     return on, off_names
 
 
+def log_gaps(t_s: np.ndarray) -> list[dict[str, float]]:
+    """The gaps of a log: steps longer than ``DROP_FACTOR`` median intervals.
+
+    Returns
+    -------
+    list of dict
+        Per gap ``index`` (the sample after it), ``t_s`` (its time), ``gap_ms``
+        and ``missing_est`` (``round(gap / median) - 1`` samples).
+
+    Examples
+    --------
+    >>> log_gaps(np.array([0.0, 0.01, 0.02, 0.06, 0.07]))
+    [{'index': 3, 't_s': 0.06, 'gap_ms': 40.0, 'missing_est': 3}]
+    """
+    t = np.asarray(t_s, dtype=float)
+    if len(t) < 2:
+        return []
+    steps = np.diff(t)
+    median = float(np.median(steps))
+    out = []
+    for k in np.flatnonzero(steps > DROP_FACTOR * median).tolist():
+        gap = float(steps[k])
+        out.append(
+            {
+                "index": k + 1,
+                "t_s": float(t[k + 1]),
+                "gap_ms": round(gap * 1000.0, 6),
+                "missing_est": int(round(gap / median)) - 1,
+            }
+        )
+    return out
+
+
 def replay(
     trial: Trial,
     robot: Robot,
     *,
     protocol: Protocol | None = None,
     tilt_gate_deg: float | None | str = "config",
+    resync: bool = False,
 ) -> dict[str, Any]:
     """Re-run filter and PID over a telemetry trial and compare with the logged values.
+
+    Parameters
+    ----------
+    resync : bool
+        Restart the filter from the logged estimate after every gap (see the
+        module docstring).
 
     Returns
     -------
     dict
         ``samples``, ``pitch_est_max_diff_deg``, ``pitch_est_rms_diff_deg``,
         ``u_max_diff``, ``u_rms_diff``, ``accel_rejected`` (samples where the
-        accelerometer was skipped), ``control_off_phases``, ``quality`` and the
-        replayed arrays under ``trace`` (not JSON: drop it before printing).
+        accelerometer was skipped), ``control_off_phases``, ``gaps``,
+        ``resync`` and ``resync_samples``, ``quality`` and the replayed arrays
+        under ``trace`` (not JSON: drop it before printing).
 
     Examples
     --------
@@ -88,25 +141,41 @@ def replay(
     phase = trial.data["phase"].astype(str).to_numpy()
     idle = np.array([is_idle(p) for p in phase], dtype=bool)
     cfg = FilterConfig.from_robot(robot, tilt_gate_deg=tilt_gate_deg)
-    tr = run_filter(t, raw, imu=ImuMap.from_robot(robot), cfg=cfg, idle=idle)
+    imu = ImuMap.from_robot(robot)
+    logged = trial.column("pitch_est_deg")
+    gaps = log_gaps(t)
+    starts = [g["index"] for g in gaps] if resync else []
+    bounds = [0, *starts, len(t)]
+    pitch, used = np.empty(len(t)), np.empty(len(t), dtype=bool)
+    bias = 0.0
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        seg = run_filter(
+            t[a:b], raw[a:b], imu=imu, cfg=cfg, idle=idle[a:b], bias_deg_s=bias,
+            pitch_deg=float(logged[a]) if a > 0 else None,
+        )  # fmt: skip
+        pitch[a:b], used[a:b] = seg.pitch_est_deg, seg.accel_used
+        bias = float(seg.bias_deg_s[-1])
     on, off_names = control_flags(trial, protocol)
-    u = run_pid(
-        t, tr.pitch_est_deg, trial.column("pitch_ref_deg"), cfg=PidConfig.from_robot(robot), enabled=on
-    )
-    d_pitch = tr.pitch_est_deg - trial.column("pitch_est_deg")
-    d_u = u - trial.column("u")
+    u = run_pid(t, pitch, trial.column("pitch_ref_deg"), cfg=PidConfig.from_robot(robot), enabled=on)
+    keep = np.ones(len(t), dtype=bool)
+    keep[starts] = False
+    d_pitch = (pitch - logged)[keep]
+    d_u = (u - trial.column("u"))[keep]
     return {
         "samples": int(len(t)),
         "pitch_est_max_diff_deg": float(np.max(np.abs(d_pitch))),
         "pitch_est_rms_diff_deg": float(np.sqrt(np.mean(d_pitch**2))),
         "u_max_diff": float(np.max(np.abs(d_u))),
         "u_rms_diff": float(np.sqrt(np.mean(d_u**2))),
-        "accel_rejected": int((~tr.accel_used).sum()),
+        "accel_rejected": int((~used).sum()),
         "control_off_phases": off_names,
         "tilt_gate_deg": cfg.tilt_gate_deg,
+        "gaps": [{k: v for k, v in g.items() if k != "index"} for g in gaps],
+        "resync": bool(resync),
+        "resync_samples": len(starts),
         "quality": trial.meta.extra.get("quality", {}),
-        "trace": {"t_s": t, "pitch_est_deg": tr.pitch_est_deg, "u": u, "accel_used": tr.accel_used},
+        "trace": {"t_s": t, "pitch_est_deg": pitch, "u": u, "accel_used": used},
     }
 
 
-__all__ = ["RAW_COLUMNS", "control_flags", "replay"]
+__all__ = ["RAW_COLUMNS", "control_flags", "log_gaps", "replay"]

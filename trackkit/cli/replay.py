@@ -21,6 +21,10 @@ def replay(
         float | None,
         typer.Option("--tilt-gate", help="Tilt-angle-error gate in deg (default: the robot config's)."),
     ] = None,
+    resync: Annotated[
+        bool,
+        typer.Option("--resync", help="Restart from the logged estimate after each gap (dropped packets)."),
+    ] = False,
     protocol: ProtocolOpt = None,
     robot: RobotOpt = None,
     json: JsonOpt = False,
@@ -29,7 +33,9 @@ def replay(
     """Max and RMS difference between the replayed and the logged pitch_est and u.
 
     JSON keys: samples, pitch_est_max_diff_deg, pitch_est_rms_diff_deg, u_max_diff, u_rms_diff,
-    accel_rejected, control_off_phases, quality (dropped packets make exact replay impossible).
+    accel_rejected, control_off_phases, gaps (t_s, gap_ms, missing_est each), resync, resync_samples,
+    quality. Dropped packets make exact replay impossible; --resync restarts from the logged estimate
+    after each gap, and leaves those samples out of the differences.
     """
     from trackkit.analysis.replay import replay as run_replay
     from trackkit.errors import InputError
@@ -39,5 +45,5 @@ def replay(
     proto = load_protocol_option(protocol)
     rob, trials, names = load_logs(logs, robot)
     gate = "config" if tilt_gate is None else tilt_gate
-    results = [run_replay(tr, rob, protocol=proto, tilt_gate_deg=gate) for tr in trials]
+    results = [run_replay(tr, rob, protocol=proto, tilt_gate_deg=gate, resync=resync) for tr in trials]
     emit("replay", trials, results, names, json=json, out=out)
