@@ -21,7 +21,7 @@ from trackkit.analysis.attitude import (
     propose_axes,
 )
 from trackkit.config import load_robot
-from trackkit.control import FilterConfig, ImuMap, run_filter
+from trackkit.control import FilterConfig, ImuMap, imu_inputs, run_filter
 from trackkit.errors import InputError
 from trackkit.io.imu import ImuRecording, load_profile, profile_from_options, read_imu
 from trackkit.trial import COLUMNS, read_trial
@@ -275,3 +275,30 @@ def test_peers_absent_is_a_clear_message(monkeypatch):
     t, th, acc, gyro = pitching_body(duration_s=1.0)
     tracks, notes = attitude_peers.run_peers(t, np.column_stack([acc, gyro]), tau_s=2.0)
     assert tracks == {} and "pip install 'trackkit[peers]'" in notes[0]
+
+
+# ----------------------------------------------------------------------------- the robot's axis triple
+def test_default_imu_triple_is_right_handed_for_an_x_forward_z_up_board():
+    # body frame of docs/conventions.md: x forward, y left, z up (right-handed). Nose-up by θ is the
+    # rotation -θ about +y (the nose rises), turning at ω_body = -θ' e_y; at rest the accelerometer
+    # reads the gravity reaction R^T e_z. The MPU-6050 sits with its axes along the body's.
+    robot = load_robot()
+    imu = ImuMap.from_robot(robot)
+    for theta, rate in ((25.0, 40.0), (-60.0, -10.0)):
+        rot = Rotation.from_rotvec(np.radians(-theta) * np.array([0.0, 1.0, 0.0]))
+        assert np.sign(rot.apply([1.0, 0.0, 0.0])[2]) == np.sign(theta)  # the nose goes up for θ > 0
+        f = rot.inv().apply([0.0, 0.0, 1.0])
+        w = np.array([0.0, -rate, 0.0])
+        counts = np.r_[f * robot.imu.accel_lsb_per_g, w * robot.imu.gyro_lsb_per_deg_s]
+        r, acc, _ = imu_inputs(counts, imu)
+        assert r == pytest.approx(rate) and acc == pytest.approx(theta)
+    # the former default (+gy with atan2(+ax, +az)) reads the rate with the wrong sign: left-handed
+    assert (robot.imu.pitch_rate_axis, robot.imu.accel_pitch_x, robot.imu.accel_pitch_z) == (
+        "-gy",
+        "+ax",
+        "+az",
+    )
+    with pytest.raises(InputError, match="expected pitch_rate_axis '-gy' for a right-handed board"):
+        load_robot(overrides={"imu.pitch_rate_axis": "+gy"})
+    # and the attitude command's axes for the robot's log are that same right-handed frame
+    assert read_imu(TELEMETRY / "pitchup_30.csv").axes == "x,y,z"
