@@ -38,7 +38,7 @@ def make_log(path: Path, hours: float, seed: int = 0) -> int:
     rate = np.gradient(pitch, t)
     th = np.radians(pitch)
     raw = np.column_stack(
-        [16384 * np.sin(th), np.zeros(n), 16384 * np.cos(th), np.zeros(n), 131 * rate, np.zeros(n)]
+        [16384 * np.sin(th), np.zeros(n), 16384 * np.cos(th), np.zeros(n), -131 * rate, np.zeros(n)]
     )
     raw = np.clip(np.round(raw + rng.normal(0, [40, 40, 40, 5, 5, 5], raw.shape)), -32768, 32767)
     ref = 15 * np.sin(2 * np.pi * 0.33 * t)

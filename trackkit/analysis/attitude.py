@@ -166,31 +166,54 @@ def axes_text(m: np.ndarray) -> str:
 
 
 def body_inputs(rec: ImuRecording, m: np.ndarray) -> np.ndarray:
-    """(N, 6) body-frame accelerometer (g) and gyro (°/s): the filter's float input."""
-    return np.column_stack([rec.accel_g @ m.T, rec.gyro_deg_s @ m.T])
+    """(N, 6) body-frame accelerometer (g) and gyro (°/s): the filter's float input.
+
+    ``m`` is a signed permutation, so each body channel is one sensor channel
+    with its sign (no matrix product over the samples).
+    """
+    out = np.empty((rec.samples, 6))
+    for row in range(3):
+        j = int(np.argmax(np.abs(m[row])))
+        sign = float(m[row, j])
+        np.multiply(rec.accel_g[:, j], sign, out=out[:, row])
+        np.multiply(rec.gyro_deg_s[:, j], sign, out=out[:, 3 + row])
+    return out
 
 
 def _detrended_corr(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> float:
+    """Pearson correlation of ``a`` and ``b`` after removing a straight line in ``t`` from each."""
     if len(t) < 3:
         return 0.0
-    x = np.column_stack([np.ones_like(t), t])
-    ra = a - x @ np.linalg.lstsq(x, a, rcond=None)[0]
-    rb = b - x @ np.linalg.lstsq(x, b, rcond=None)[0]
+    tc = t - t.mean()
+    tt = float(tc @ tc)
+    if tt <= 0:
+        return 0.0
+    ra = a - a.mean()
+    ra -= tc * (float(tc @ ra) / tt)
+    rb = b - b.mean()
+    rb -= tc * (float(tc @ rb) / tt)
     den = math.sqrt(float(ra @ ra) * float(rb @ rb))
     return float(ra @ rb / den) if den > 0 else 0.0
 
 
-def gyro_accel_agreement(rec: ImuRecording, m: np.ndarray) -> float:
-    """Correlation of the gyro-integrated and the accelerometer pitch under map ``m`` (detrended).
+def pitch_agreement(t_s: np.ndarray, rate_deg_s: np.ndarray, accel_pitch_deg: np.ndarray) -> float:
+    """Correlation of the gyro-integrated and the accelerometer pitch (both detrended).
 
-    Near +1 when the map is right (the rate is the derivative of the tilt); near 0
-    when the body does not pitch; negative for a sign error.
+    Near +1 when the axes are right (the rate is the derivative of the tilt);
+    near 0 when the body does not pitch; negative for a sign error.
     """
+    dt = np.empty_like(t_s)
+    dt[0] = 0.0
+    np.subtract(t_s[1:], t_s[:-1], out=dt[1:])
+    acc = np.degrees(np.unwrap(np.radians(accel_pitch_deg)))
+    return _detrended_corr(np.cumsum(rate_deg_s * dt), acc, t_s)
+
+
+def gyro_accel_agreement(rec: ImuRecording, m: np.ndarray) -> float:
+    """:func:`pitch_agreement` of a recording under the axis map ``m``."""
     body = body_inputs(rec, m)
-    rate = -body[:, 4]
-    acc = np.degrees(np.unwrap(np.arctan2(body[:, 0], body[:, 2])))
-    dt = np.r_[0.0, np.diff(rec.t_s)]
-    return _detrended_corr(np.cumsum(rate * dt), acc, rec.t_s)
+    acc = np.degrees(np.arctan2(body[:, 0], body[:, 2]))
+    return pitch_agreement(rec.t_s, -body[:, 4], acc)
 
 
 def static_start(rec: ImuRecording, window_s: float = 0.5) -> np.ndarray:
@@ -259,8 +282,6 @@ def reference_angle(
 ) -> tuple[np.ndarray | None, dict[str, Any]]:
     """The truth angle of a recording (see the module docstring), or None without one."""
     if rec.reference_quat_wxyz is not None:
-        from scipy.spatial.transform import Rotation
-
         q = rec.reference_quat_wxyz
         norms = np.linalg.norm(q, axis=1)
         if not (norms > 0.5).all():
@@ -269,14 +290,16 @@ def reference_angle(
                 f"{rec.origin}: expected unit reference quaternions, "
                 f"found |q| = {norms[row]:.3g} at data row {row + 1}"
             )
-        rv = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_rotvec()
-        _, s, vt = np.linalg.svd(rv - rv.mean(axis=0), full_matrices=False)
-        axis = vt[0]
+        rv = rotation_vectors(q)
+        c = rv - rv.mean(axis=0)
+        cov = np.array([[float(c[:, i] @ c[:, j]) for j in range(3)] for i in range(3)])
+        eig, vec = np.linalg.eigh(cov)  # the principal axis: first right-singular vector of c
+        axis = vec[:, -1] * (1.0 if vec[np.argmax(np.abs(vec[:, -1])), -1] > 0 else -1.0)
         angle = np.degrees(rv @ axis)
         info: dict[str, Any] = {
             "kind": "quaternion",
             "principal_axis": [round(float(v), 6) for v in axis],
-            "planarity": round(float(s[0] ** 2 / max(float((s**2).sum()), 1e-300)), 6),
+            "planarity": round(float(eig[-1] / max(float(eig.sum()), 1e-300)), 6),
         }
     elif rec.reference_deg is not None:
         angle = np.asarray(rec.reference_deg, dtype=float).copy()
@@ -288,6 +311,28 @@ def reference_angle(
     sign = 1.0 if _detrended_corr(angle, gyro, rec.t_s) >= 0 else -1.0
     info["sign"] = int(sign)
     return sign * angle, info
+
+
+def rotation_vectors(q_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation vectors (axis × angle, rad) of quaternions, scalar first; the shorter rotation.
+
+    The same numbers as ``scipy.spatial.transform.Rotation.as_rotvec``, without
+    building N rotation objects (a one-hour file has 720k).
+
+    Examples
+    --------
+    >>> th = 0.3
+    >>> rotation_vectors(np.array([[math.cos(th / 2), 0.0, 0.0, math.sin(th / 2)]])).round(12).tolist()
+    [[0.0, 0.0, 0.3]]
+    """
+    q = np.asarray(q_wxyz, dtype=float)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    q = np.where(q[:, :1] < 0, -q, q)
+    v = q[:, 1:]
+    s = np.sqrt(np.einsum("ij,ij->i", v, v))
+    angle = 2.0 * np.arctan2(s, q[:, 0])
+    scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
+    return v * scale[:, None]
 
 
 def rmse_after_offset(
@@ -386,7 +431,7 @@ def attitude(
     gaps = int((steps > GAP_FACTOR * median).sum()) if len(steps) else 0
     rejected = int((~tr.accel_used).sum())
     fmed = float(np.median(tr.f_norm_g))
-    agreement = gyro_accel_agreement(rec, m)
+    agreement = pitch_agreement(rec.t_s, tr.rate_raw_deg_s, tr.accel_pitch_deg)
     if abs(fmed - 1.0) > NORM_WARN_G:
         warn.append(f"median |f| is {fmed:.3g} g, not ~1 g: are the accelerometer units right?")
     if n and rejected / n > REJECT_WARN_FRAC:
@@ -463,7 +508,9 @@ __all__ = [
     "body_inputs",
     "gyro_accel_agreement",
     "parse_axes",
+    "pitch_agreement",
     "propose_axes",
     "reference_angle",
     "rmse_after_offset",
+    "rotation_vectors",
 ]

@@ -390,11 +390,15 @@ def _table(path: Path, prof: ImuProfile) -> ImuRecording:
         else:
             raise InputError(f"{origin}: expected a column {col!r} for {ch}, found columns {names}")
     use = sorted(set(index.values()))
+    options = dict(
+        sep=sep, header=None, skiprows=prof.header_rows, usecols=use, decimal=decimal,
+        encoding="utf-8-sig", skip_blank_lines=True, engine="c",
+    )  # fmt: skip
     try:
-        frame = pd.read_csv(
-            path, sep=sep, header=None, skiprows=prof.header_rows, usecols=use, decimal=decimal,
-            encoding="utf-8-sig", skip_blank_lines=True, engine="c", low_memory=False,
-        )  # fmt: skip
+        try:  # all numbers: parsed straight to float (fast)
+            frame = pd.read_csv(path, dtype=float, **options)
+        except ValueError:  # some cell is not a number: read as text to say which
+            frame = pd.read_csv(path, low_memory=False, **options)
     except (pd.errors.ParserError, ValueError, UnicodeDecodeError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(
