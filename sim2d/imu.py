@@ -7,9 +7,11 @@ shows as ``|f|`` well above 1 g and the firmware's accelerometer gate fires, as
 on the robot), clips it and the rate at the configured ranges (the analogue
 front end saturates first) and runs them through the sensor's digital low-pass
 filter (a first-order section at ``robot.imu.dlpf_hz``, 42 Hz). At every loop step
-:meth:`Mpu6050.sample` adds a per-run bias and white noise
-(``robot.sim``, seeded), quantises to raw int16 counts with the config's
-LSB/g and LSB/(°/s), and saturates at the configured range (±2 g, ±250 °/s).
+:meth:`Mpu6050.sample` adds a per-run bias and white noise (``robot.sim``,
+seeded; drawn per channel and added to the body signal before the mounting
+sign, so an equivalent axis config gives the same motion), quantises to raw
+int16 counts with the config's LSB/g and LSB/(°/s), and saturates at the
+configured range (±2 g, ±250 °/s).
 
 Axes follow ``robot.imu``: the body x (forward) and z (up) components go to the
 channels named by ``accel_pitch_x``/``accel_pitch_z`` (with their signs), the
@@ -103,18 +105,19 @@ class Mpu6050:
 
     def sample(self) -> tuple[int, int, int, int, int, int]:
         """Raw counts ``(ax, ay, az, gx, gy, gz)``: filtered signal + bias + noise, quantised, saturated."""
-        values = [0.0] * 6
-        values[self._ix] = self._sx * self._fx
-        values[self._iz] = self._sz * self._fz
-        values[self._iq] = self._sq * self._q
         if self._k >= len(self._block):  # noise + bias drawn in blocks (same stream, fewer calls)
             self._block = (self._bias + self._noise * self._rng.standard_normal((1024, 6))).tolist()
             self._k = 0
-        extra = self._block[self._k]
+        values = list(self._block[self._k])  # per channel; out-of-plane channels read only this
         self._k += 1
+        # added to the body signal before the mounting sign: an equivalent axis config ("-gy" for
+        # "+gy" with the board turned over) leaves the simulated motion unchanged
+        values[self._ix] = self._sx * (self._fx + values[self._ix])
+        values[self._iz] = self._sz * (self._fz + values[self._iz])
+        values[self._iq] = self._sq * (self._q + values[self._iq])
         out = []
         for i in range(6):
-            v = values[i] + extra[i]
+            v = values[i]
             if i < 3:
                 cap = self._accel_max
                 counts = round(v * self._accel_lsb)
