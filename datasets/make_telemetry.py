@@ -117,7 +117,9 @@ def imu_counts(t_s, pitch_deg, lin_acc_g, noise: Noise, rng, rate_sign: int = -1
     """Raw counts: gravity direction + linear acceleration (body x, z), mean-rate gyro, noise.
 
     The board is right-handed, x forward, y left, z up: the nose-up rate reads on
-    ``gy`` with ``rate_sign`` (-1: ``robot.imu.pitch_rate_axis = "-gy"``).
+    ``gy`` with ``rate_sign`` (-1: ``robot.imu.pitch_rate_axis = "-gy"``); noise and
+    bias are added to the body rate before the sign, as in ``sim2d.imu``, so the
+    firmware sees the same rate whatever the mounting.
     """
     th = np.radians(pitch_deg)
     ax = np.sin(th) + lin_acc_g[:, 0] + rng.normal(0, noise.accel_g, len(t_s))
@@ -128,7 +130,7 @@ def imu_counts(t_s, pitch_deg, lin_acc_g, noise: Noise, rng, rate_sign: int = -1
     rate[0] = rate[1] if len(t_s) > 1 else 0.0
     bx, by, bz = noise.gyro_bias_deg_s
     gx = bx + rng.normal(0, noise.gyro_deg_s, len(t_s))
-    gy = rate_sign * rate + by + rng.normal(0, noise.gyro_deg_s, len(t_s))
+    gy = rate_sign * (rate + by + rng.normal(0, noise.gyro_deg_s, len(t_s)))  # body signal, then mounting
     gz = bz + rng.normal(0, noise.gyro_deg_s, len(t_s))
     counts = np.column_stack(
         [ax * G_COUNTS, ay * G_COUNTS, az * G_COUNTS, gx * GYRO_LSB, gy * GYRO_LSB, gz * GYRO_LSB]
@@ -330,7 +332,8 @@ def pivot_taps_log(case: str, seed: int, robot: Robot, drops: bool, band_deg: fl
         lin = (2.5, -1.0) if any(t[k - 1] < tk <= t[k] for tk in taps) and k > 0 else (0.0, 0.0)
         r = math.radians(th)
         acc_g = np.array([math.sin(r) + lin[0], 0.0, math.cos(r) + lin[1]]) + n_acc[k]
-        gyro = np.array([0.0, rate_sign * rate, 0.0]) + n_gyro[k]
+        gyro = n_gyro[k].copy()
+        gyro[1] = rate_sign * (rate + gyro[1])  # noise on the body signal, then the mounting sign
         counts[k] = np.clip(np.round(np.r_[acc_g * G_COUNTS, gyro * GYRO_LSB]), -32768, 32767)
         srow = sched.iloc[k]
         out = fw.step(
