@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from trackkit.config import PACKAGE_DIR, Robot, load_robot
+from trackkit.config import PACKAGE_DIR, Robot, load_robot, nose_up_rate_axis
 from trackkit.errors import InputError
 from trackkit.schema import build, read_toml
 from trackkit.trial import check_time
@@ -305,6 +305,20 @@ def read_imu(
     return _table(path, profile)
 
 
+def robot_axes(robot: Robot) -> str:
+    """The body axes of ``robot.imu``: x = ``accel_pitch_x``, z = ``accel_pitch_z``, y = z × x.
+
+    Examples
+    --------
+    >>> robot_axes(load_robot())
+    'x,y,z'
+    """
+    x, z = robot.imu.accel_pitch_x, robot.imu.accel_pitch_z
+    rate = nose_up_rate_axis(x, z)  # "-gy": nose-up is minus the rate about +y
+    y = ("" if rate[0] == "-" else "-") + rate[-1]
+    return ",".join([("-" if x[0] == "-" else "") + x[-1], y, ("-" if z[0] == "-" else "") + z[-1]])
+
+
 def _robot_log(path: Path, robot: Robot) -> ImuRecording:
     from trackkit.control import is_idle
     from trackkit.io.telemetry import read_telemetry
@@ -313,16 +327,7 @@ def _robot_log(path: Path, robot: Robot) -> ImuRecording:
     accel = np.column_stack([trial.column(f"a{c}_g") for c in "xyz"])
     gyro = np.column_stack([trial.column(f"g{c}_deg_s") for c in "xyz"])
     idle = np.array([is_idle(p) for p in trial.data["phase"].astype(str)], dtype=bool)
-    x, z = robot.imu.accel_pitch_x, robot.imu.accel_pitch_z
-    names = "xyz"
-    xi, zi = names.index(x[-1]), names.index(z[-1])
-    sx, sz = (1 if x[0] == "+" else -1), (1 if z[0] == "+" else -1)
-    ex, ez = np.zeros(3), np.zeros(3)
-    ex[xi], ez[zi] = sx, sz
-    ey = np.cross(ez, ex)
-    yi = int(np.argmax(np.abs(ey)))
-    y = ("+" if ey[yi] > 0 else "-") + names[yi]
-    axes = f"{x[0].replace('+', '')}{x[-1]},{y.replace('+', '')},{z[0].replace('+', '')}{z[-1]}"
+    axes = robot_axes(robot)
     lsb = robot.imu
     return ImuRecording(
         t_s=trial.t_s,
@@ -459,5 +464,6 @@ __all__ = [
     "parse_pairs",
     "profile_from_options",
     "read_imu",
+    "robot_axes",
     "unit_scale",
 ]
