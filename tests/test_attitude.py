@@ -17,6 +17,7 @@ from trackkit.analysis.attitude import (
     DEFINITIONS,
     attitude,
     axes_text,
+    gyro_accel_agreement,
     parse_axes,
     propose_axes,
 )
@@ -302,3 +303,14 @@ def test_default_imu_triple_is_right_handed_for_an_x_forward_z_up_board():
         load_robot(overrides={"imu.pitch_rate_axis": "+gy"})
     # and the attitude command's axes for the robot's log are that same right-handed frame
     assert read_imu(TELEMETRY / "pitchup_30.csv").axes == "x,y,z"
+
+
+@pytest.mark.parametrize("name", ["sine_A20_f1.csv", "pitchup_60.csv"])
+def test_bundled_logs_agree_with_the_right_handed_triple(name):
+    # the regenerated logs: gyro-integrated and accelerometer pitch agree under the robot's axes,
+    # and under the former left-handed reading (+gy) they would disagree
+    rec = read_imu(TELEMETRY / name)
+    assert gyro_accel_agreement(rec, parse_axes(rec.axes)) > 0.95
+    assert gyro_accel_agreement(rec, parse_axes("-x,-y,z")) > 0.95  # forward reversed: the same fit
+    flipped = ImuRecording(rec.t_s, rec.accel_g, rec.gyro_deg_s * [1, -1, 1], rec.origin, "table", "x")
+    assert gyro_accel_agreement(flipped, parse_axes("x,y,z")) < -0.95
