@@ -314,3 +314,14 @@ def test_bundled_logs_agree_with_the_right_handed_triple(name):
     assert gyro_accel_agreement(rec, parse_axes("-x,-y,z")) > 0.95  # forward reversed: the same fit
     flipped = ImuRecording(rec.t_s, rec.accel_g, rec.gyro_deg_s * [1, -1, 1], rec.origin, "table", "x")
     assert gyro_accel_agreement(flipped, parse_axes("x,y,z")) < -0.95
+
+
+def test_a_non_number_is_named_with_its_column_and_row(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("t;ax;ay;az;gx;gy;gz\n0;0;0;1;0;0;0\n0,01;0;x;1;0;0;0\n")
+    res = runner.invoke(
+        app, ["attitude", str(path), "--sep", ";", "--map", "t=t,ax=ax,ay=ay,az=az,gx=gx,gy=gy,gz=gz"]
+    )
+    assert (
+        res.exit_code == 2 and "expected numbers in column 'ay' (ay), found 'x' at data row 2" in res.stderr
+    )

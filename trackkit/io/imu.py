@@ -411,42 +411,47 @@ def _table(path: Path, prof: ImuProfile) -> ImuRecording:
         ) from None
     if len(frame) == 0:
         raise InputError(f"{origin}: expected data rows after the header, found none")
-    values: dict[str, np.ndarray] = {}
-    for ch, j in index.items():
-        col = frame[j]
-        arr = (
-            col.to_numpy(dtype=float)
-            if col.dtype.kind in "fi"
-            else pd.to_numeric(col, errors="coerce").to_numpy(float)
+    columns = list(frame.columns)
+    if all(frame[c].dtype.kind in "fi" for c in columns):
+        table = frame.to_numpy(dtype=float)
+    else:
+        table = np.column_stack([pd.to_numeric(frame[c], errors="coerce").to_numpy(float) for c in columns])
+    bad = ~np.isfinite(table)
+    if bad.any():
+        row, k = (int(v) for v in np.argwhere(bad)[0])
+        ch = next(c for c, j in index.items() if j == columns[k])
+        raise InputError(
+            f"{origin}: expected numbers in column {prof.columns[ch]!r} ({ch}), "
+            f"found {frame[columns[k]].iloc[row]!r} at data row {row + 1}"
         )
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            row = int(np.argmax(bad))
-            raise InputError(
-                f"{origin}: expected numbers in column {prof.columns[ch]!r} ({ch}), "
-                f"found {col.iloc[row]!r} at data row {row + 1}"
-            )
-        unit = prof.units.get(
-            ch, prof.units.get(_GROUP.get(ch, ch), _DEFAULT_UNITS.get(_GROUP.get(ch, ch), ""))
-        )
-        values[ch] = arr * unit_scale(ch, unit) if unit else arr
-    t = values["t"]
+
+    def block(channels: tuple[str, ...]) -> np.ndarray:
+        """The channels' columns in the reader's units (one copy)."""
+        picks = [columns.index(index[c]) for c in channels]
+        scale = []
+        for c in channels:
+            group = _GROUP.get(c, c)
+            unit = prof.units.get(c, prof.units.get(group, _DEFAULT_UNITS.get(group, "")))
+            scale.append(unit_scale(c, unit) if unit else 1.0)
+        return table[:, picks] * np.array(scale)
+
+    t = block(("t",))[:, 0]
     check_time(t, origin, column=prof.columns["t"])
-    quat = None
-    if all(c in values for c in ("qw", "qx", "qy", "qz")):
-        quat = np.column_stack([values[c] for c in ("qw", "qx", "qy", "qz")])
+    quat = block(("qw", "qx", "qy", "qz")) if all(c in index for c in ("qw", "qx", "qy", "qz")) else None
+    ref = block(("ref_deg",))[:, 0] if "ref_deg" in index else None
+    accel, gyro = block(("ax", "ay", "az")), block(("gx", "gy", "gz"))
     used_units = {g: prof.units.get(g, _DEFAULT_UNITS[g]) for g in ("t", "accel", "gyro")}
     used_units.update({k: v for k, v in prof.units.items() if k in CHANNELS})
     return ImuRecording(
         t_s=t - t[0],
-        accel_g=np.column_stack([values[c] for c in ("ax", "ay", "az")]),
-        gyro_deg_s=np.column_stack([values[c] for c in ("gx", "gy", "gz")]),
+        accel_g=accel,
+        gyro_deg_s=gyro,
         origin=origin,
         kind="table",
         profile=prof.name,
         axes=prof.axes,
         reference_quat_wxyz=quat,
-        reference_deg=values.get("ref_deg"),
+        reference_deg=ref,
         columns=dict(prof.columns),
         units=used_units,
     )
