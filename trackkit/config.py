@@ -107,12 +107,66 @@ class Thrusters:
 
 @dataclass(frozen=True)
 class Motor:
-    """Straight torque-speed line between stall torque and no-load speed."""
+    """The thruster motor: the paper's nominal line and the electrical model's constants.
+
+    ``stall_torque_mNm`` and ``no_load_rpm`` are the paper's nominal 8520-class
+    line (its Fig. thrust D); ``voltage_v`` the rated voltage. The electrical
+    model (:mod:`trackkit.motor`) uses ``kt_mNm_per_a`` (= K_e in mV·s/rad),
+    ``winding_resistance_ohm`` and ``no_load_current_a``.
+    """
 
     model: str
     stall_torque_mNm: float
     no_load_rpm: float
     voltage_v: float = 3.7
+    kt_mNm_per_a: float | None = None
+    winding_resistance_ohm: float | None = None
+    no_load_current_a: float | None = None
+
+    def check(self) -> str | None:
+        for name in ("kt_mNm_per_a", "winding_resistance_ohm"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                return f"expected a positive {name}, found {value}"
+        if self.no_load_current_a is not None and self.no_load_current_a < 0:
+            return f"expected a non-negative no_load_current_a, found {self.no_load_current_a}"
+        return None
+
+
+@dataclass(frozen=True)
+class Supply:
+    """The robot's power: the bench supply, the bulk capacitor, the MOSFETs and the logic load."""
+
+    voltage_v: float = 16.0
+    thrust_model: Literal["electric", "nominal"] = "nominal"
+    capacitor_uf: float = 1000.0
+    switch_resistance_ohm: float = 0.016
+    logic_power_w: float = 0.5
+    pwm_hz: float = 20000.0
+    current_limit_a: float | None = None
+
+    def check(self) -> str | None:
+        if not (self.voltage_v > 0 and self.capacitor_uf > 0 and self.pwm_hz > 0):
+            return "expected positive voltage_v, capacitor_uf and pwm_hz"
+        if self.current_limit_a is not None and not self.current_limit_a > 0:
+            return f"expected a positive current_limit_a, found {self.current_limit_a}"
+        if self.switch_resistance_ohm < 0 or self.logic_power_w < 0:
+            return "expected non-negative switch_resistance_ohm and logic_power_w"
+        return None
+
+
+@dataclass(frozen=True)
+class Tether:
+    """The tether: length and conductors (electrical: the loop resistance)."""
+
+    length_m: float = 1.0
+    conductors: int = 2
+    resistance_ohm_per_m: float = 0.3386
+
+    def check(self) -> str | None:
+        if self.length_m < 0 or self.conductors < 1 or self.resistance_ohm_per_m < 0:
+            return "expected length_m >= 0, conductors >= 1 and resistance_ohm_per_m >= 0"
+        return None
 
 
 @dataclass(frozen=True)
@@ -145,6 +199,10 @@ class Imu:
 
     Pitch rate is ``pitch_rate_axis`` (nose-up positive); accelerometer pitch is
     ``atan2(accel_pitch_x, accel_pitch_z)``. Another mounting is a config change.
+    The triple must be right-handed: with body x forward and z up (the sensor
+    axes ``accel_pitch_x``/``accel_pitch_z``), body y = z × x points left, and a
+    nose-up rotation is a negative rotation about it, so ``pitch_rate_axis`` is
+    minus the sensor axis along z × x (``+ax, +az`` -> ``-gy``).
     """
 
     model: str
@@ -153,9 +211,45 @@ class Imu:
     accel_range_g: float
     gyro_range_deg_s: float
     dlpf_hz: float
-    pitch_rate_axis: Literal["+gx", "-gx", "+gy", "-gy", "+gz", "-gz"] = "+gy"
+    pitch_rate_axis: Literal["+gx", "-gx", "+gy", "-gy", "+gz", "-gz"] = "-gy"
     accel_pitch_x: Literal["+ax", "-ax", "+ay", "-ay", "+az", "-az"] = "+ax"
     accel_pitch_z: Literal["+ax", "-ax", "+ay", "-ay", "+az", "-az"] = "+az"
+
+    def check(self) -> str | None:
+        x, z = self.accel_pitch_x, self.accel_pitch_z
+        if x[1:] == z[1:]:
+            return f"expected accel_pitch_x and accel_pitch_z on different axes, found {x} and {z}"
+        want = nose_up_rate_axis(x, z)
+        if self.pitch_rate_axis != want:
+            return (
+                f"expected pitch_rate_axis {want!r} for a right-handed board with body x = {x}, "
+                f"z = {z} (nose-up = negative about y = z × x), found {self.pitch_rate_axis!r}"
+            )
+        return None
+
+
+def nose_up_rate_axis(accel_x: str, accel_z: str) -> str:
+    """The gyro axis (signed) that reads the nose-up pitch rate of a right-handed board.
+
+    ``accel_x``/``accel_z`` are the signed sensor axes along body x (forward) and z
+    (up); body y = z × x, and nose-up is a negative rotation about it.
+
+    Examples
+    --------
+    >>> nose_up_rate_axis("+ax", "+az")
+    '-gy'
+    >>> nose_up_rate_axis("+ay", "+ax")
+    '-gz'
+    """
+    axes = "xyz"
+    xi, zi = axes.index(accel_x[-1]), axes.index(accel_z[-1])
+    xs = 1 if accel_x[0] == "+" else -1
+    zs = 1 if accel_z[0] == "+" else -1
+    yi = 3 - xi - zi
+    # e_z × e_x = +e_y when (z, x, y) is a cyclic order of (0, 1, 2)
+    cyclic = (zi, xi, yi) in ((0, 1, 2), (1, 2, 0), (2, 0, 1))
+    y_sign = zs * xs * (1 if cyclic else -1)
+    return ("-" if y_sign > 0 else "+") + "g" + axes[yi]
 
 
 @dataclass(frozen=True)
@@ -292,6 +386,8 @@ class Robot:
     description: str = ""
     hydro: Hydro = field(default_factory=Hydro)
     sim: SimSettings = field(default_factory=SimSettings)
+    supply: Supply = field(default_factory=Supply)
+    tether: Tether = field(default_factory=Tether)
     source: str = ""
 
 
