@@ -5,13 +5,14 @@ from __future__ import annotations
 import importlib.util
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import shared_file
 from scipy.optimize import brentq, least_squares
 
-from trackkit.config import REPO_DIR, Motor, Propeller, load_robot
+from trackkit.config import Motor, Propeller, load_robot
 from trackkit.errors import InputError
 from trackkit.motor import (
     COPPER_30AWG_OHM_PER_M,
@@ -30,6 +31,8 @@ from trackkit.propeller import G_M_S2, solve_operating_points
 PROP = Propeller(3, 20.0, 0.6, 0.40)
 MOTOR = DCMotor(kt_nm_per_a=5.0e-4, resistance_ohm=1.5, no_load_current_a=0.1)
 ELECTRIC = {"supply.thrust_model": "electric"}
+
+REPO_DIR = Path(__file__).resolve().parents[1]
 
 
 # ----------------------------------------------------------------------------- closed form
