@@ -59,14 +59,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from trackkit.bundled import bundled_path
+from trackkit.constants import G_M_S2, RHO_WATER_KG_M3
 from trackkit.errors import InputError
 
-TABLE_PATH = Path(__file__).resolve().parent / "data" / "bseries_oo1975.toml"
+TABLE_PATH = bundled_path("data", "bseries_oo1975.toml")
 
-G_M_S2 = 9.80665
-"""Standard gravity, to convert newtons to gram-force."""
-RHO_WATER_KG_M3 = 998.0
-"""Fresh water near 20 °C (the paper's value)."""
 NU_WATER_M2_S = 1.0e-6
 """Kinematic viscosity of fresh water near 20 °C."""
 REYNOLDS_BASIS = 2.0e6
@@ -76,19 +74,25 @@ REYNOLDS_WARN_BELOW = 2.0e5
 
 
 class MotorLike(Protocol):
-    """Anything with the motor line of ``trackkit.config.Motor``."""
+    """Anything with the motor line of ``trackkit.config.Motor`` (read-only, as frozen dataclasses)."""
 
-    stall_torque_mNm: float
-    no_load_rpm: float
+    @property
+    def stall_torque_mNm(self) -> float: ...
+    @property
+    def no_load_rpm(self) -> float: ...
 
 
 class PropellerLike(Protocol):
-    """Anything with the fields of ``trackkit.config.Propeller``."""
+    """Anything with the fields of ``trackkit.config.Propeller`` (read-only, as frozen dataclasses)."""
 
-    blades: int
-    diameter_mm: float
-    pitch_ratio: float
-    area_ratio: float
+    @property
+    def blades(self) -> int: ...
+    @property
+    def diameter_mm(self) -> float: ...
+    @property
+    def pitch_ratio(self) -> float: ...
+    @property
+    def area_ratio(self) -> float: ...
 
 
 # ----------------------------------------------------------------------------- the table

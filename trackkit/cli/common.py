@@ -98,6 +98,10 @@ def command(func: F) -> F:
             raise interrupted_exit(exc) from None
         except InputError as exc:
             raise fail(str(exc)) from None
+        except BrokenPipeError:  # the reader went away (`trackkit info x | head`): stop quietly
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            raise typer.Exit(code=128 + signal.SIGPIPE) from None
         except OSError as exc:
             if exc.filename is None:
                 raise _internal(exc) from None
