@@ -73,7 +73,7 @@ def test_readers_on_arbitrary_bytes(tmp_path, data):
 
 @pytest.mark.parametrize("value", ["1e308", "nan", "inf", "-inf"])
 def test_a_huge_or_non_finite_log_value_is_refused(tmp_path, value):
-    lines = LOG.decode().splitlines()
+    lines = (REPO / "datasets" / "telemetry" / "pitchup_60.csv").read_text().splitlines()
     row = lines[5].split(",")
     row[11] = value  # pitch_est
     lines[5] = ",".join(row)
