@@ -41,6 +41,7 @@ Pipeline (one pass over the video, frames streamed):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import statistics
 from dataclasses import dataclass, field
@@ -59,6 +60,18 @@ from trackkit.errors import InputError
 from trackkit.trial import Trial, make_trial
 from trackkit.vision.background import buffer_frames, detect_waterline, median_background
 from trackkit.vision.calibrate import read_calibration
+from trackkit.vision.quality import (
+    SCORE_MIN,
+    SIGMA_BLOB,
+    SIGMA_ROBOT,
+    RunFacts,
+    ShapeModel,
+    jump_outliers,
+    principal_moments,
+    run_warnings,
+    shape_scores,
+    waterline_spans_frame,
+)
 from trackkit.vision.segment import BLUR_KSIZE, BLUR_PX, Blob, Candidates, candidates, disc, measure
 from trackkit.vision.silhouette import silhouette_moments
 from trackkit.vision.source import VideoSource
@@ -69,11 +82,13 @@ VIEWS = ("side", "top")
 SCAN_EVERY = 10
 TARGETS = ("robot", "blob")
 POLARITIES = ("dark", "bright", "auto")
+#: Attachments thinner than this fraction of the body's width in the view are cut off (opening).
+OPEN_FRACTION = 0.2
 
 
-@dataclass
+@dataclass(frozen=True)
 class TrackOptions:
-    """What the user told the tracker (see ``trackkit track --help``)."""
+    """What the user told the tracker (see ``trackkit track --help``); never changed by tracking."""
 
     view: str = "side"
     target: str = "robot"
@@ -88,7 +103,8 @@ class TrackOptions:
     max_speed_bl_s: float = 150.0
     max_gap: int = 5
     smoother: Smoother = field(default_factory=Smoother)
-    open_px: int | None = None  # None: 3 px, or 2.5 mm (the rudder and tether are thinner) when scaled
+    open_px: int | None = None  # None: OPEN_FRACTION of the body's width when scaled, else 3 px
+    init: tuple[float, float, int | None] | None = None  # --init X,Y[@FRAME]: the target is there
 
     def validate(self) -> None:
         """Reject impossible option values with one-line errors."""
@@ -104,10 +120,55 @@ class TrackOptions:
             raise InputError("--px-per-mm and --calib: expected at most one scale, found both")
         if isinstance(self.waterline, str) and self.waterline not in ("auto", "none"):
             raise InputError(f"--waterline: expected auto or none, found {self.waterline!r}")
+        if self.init is not None and self.init[2] is not None and self.init[2] < self.start:
+            raise InputError(f"--init: expected a frame >= --start {self.start}, found {self.init[2]}")
         if self.roi is not None:
             x0, y0, x1, y1 = self.roi
             if x1 <= x0 or y1 <= y0 or x0 < 0 or y0 < 0:
                 raise InputError(f"--roi: expected X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1, found {self.roi}")
+
+
+def parse_init(text: str | None) -> tuple[float, float, int | None] | None:
+    """``"312,140@25"`` -> (312.0, 140.0, 25); without ``@FRAME`` the frame is None (the first).
+
+    Examples
+    --------
+    >>> parse_init("312,140@25")
+    (312.0, 140.0, 25)
+    >>> parse_init("10.5,20")
+    (10.5, 20.0, None)
+    """
+    if text is None:
+        return None
+    point, _, frame = text.partition("@")
+    try:
+        x, y = (float(v) for v in point.split(","))
+        k = int(frame) if frame else None
+    except ValueError:
+        raise InputError(f"--init: expected X,Y or X,Y@FRAME (pixels, frame index), found {text!r}") from None
+    if k is not None and k < 0:
+        raise InputError(f"--init: expected a frame index >= 0, found {k}")
+    return x, y, k
+
+
+def open_px_for(robot: Robot | None, view: str, px_per_mm: float | None, target: str) -> int:
+    """Diameter (px) of the opening that cuts attachments off the body before it is measured.
+
+    :data:`OPEN_FRACTION` of the robot's hull width in this view, in pixels (never
+    a fixed number of mm): a tether of 1–3 mm, the rudder, splash sheets and
+    droplets are thinner and go; the body stays. Without a scale (or for
+    ``--target blob``): 3 px.
+
+    Examples
+    --------
+    >>> from trackkit.config import load_robot
+    >>> open_px_for(load_robot(), "side", 1.4, "robot"), open_px_for(None, "side", None, "blob")
+    (14, 3)
+    """
+    if not (px_per_mm and target == "robot" and robot is not None):
+        return 3
+    width_mm = (robot.hull.side if view == "side" else robot.hull.top).max_width_mm
+    return max(3, int(round(OPEN_FRACTION * width_mm * px_per_mm)))
 
 
 def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
@@ -164,6 +225,12 @@ class SilhouetteOffset:
     up_px: float
     lambda1_px2: float
     skew_sign: float
+    area_px2: float = math.nan  # soft area of the segmented silhouette
+    lambda2_px2: float = math.nan  # its smaller principal second moment
+
+    def shape(self) -> ShapeModel:
+        """What a region that is the robot at this scale measures (for the per-frame fit score)."""
+        return ShapeModel(self.area_px2, self.lambda1_px2, self.lambda2_px2)
 
 
 _OFFSETS: dict[tuple, SilhouetteOffset] = {}
@@ -193,7 +260,7 @@ def silhouette_offset(robot: Robot, view: str, px_per_mm: float, *, open_px: int
     )
     if key in _OFFSETS:  # the same robot, view and scale: measured once per process
         return _OFFSETS[key]
-    fw, up, lam, sk = [], [], [], []
+    fw, up, lam, lam2, area, sk = [], [], [], [], [], []
     for i, ang in enumerate(np.linspace(0.0, 315.0, 8) + 7.0):
         dx, dy = 0.37 * (i % 3), 0.29 * (i % 4)
         img, cam = _render_clean(robot, view, px_per_mm, float(ang), dx, dy)
@@ -207,10 +274,17 @@ def silhouette_offset(robot: Robot, view: str, px_per_mm: float, *, open_px: int
         fw.append(ex * math.cos(a) - ey * math.sin(a))
         up.append(-ex * math.sin(a) - ey * math.cos(a))
         lam.append(_lambda1(blob))
+        lam2.append(principal_moments(blob.cov)[1])
+        area.append(blob.area_px)
         d = (blob.axis_deg - ang + 90.0) % 360.0 - 90.0  # the measured axis along or against the body
         sk.append(blob.skew if abs(d) < 90 else -blob.skew)
     off = SilhouetteOffset(
-        float(np.mean(fw)), float(np.mean(up)), float(np.mean(lam)), float(np.sign(np.mean(sk)))
+        float(np.mean(fw)),
+        float(np.mean(up)),
+        float(np.mean(lam)),
+        float(np.sign(np.mean(sk))),
+        float(np.mean(area)),
+        float(np.mean(lam2)),
     )
     _OFFSETS[key] = off
     return off
@@ -589,8 +663,8 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
     if opt.calib is not None:
         scale, scale_from = read_calibration(opt.calib), f"--calib {opt.calib}"
     bl_mm = robot.body.length_mm if (robot is not None and opt.target == "robot") else None
-    if opt.open_px is None:
-        opt.open_px = max(3, int(round(2.5 * scale))) if (scale and opt.target == "robot") else 3
+    if opt.open_px is None:  # resolved once, into a copy: the caller's options stay as they were
+        opt = dataclasses.replace(opt, open_px=open_px_for(robot, opt.view, scale, opt.target))
 
     stream = src.frames()
     total = (opt.end or src.container_frames or 0) - opt.start
@@ -606,12 +680,15 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
         if len(buf) >= nbuf:
             break
     B = median_background([g for _, g in buf])
+    wl_rejected = False
     if opt.waterline == "none" or opt.view == "top":
         wl = None
         wl_from = "none"
     elif opt.waterline == "auto":
         wl = detect_waterline(B[roi[1] : roi[3], roi[0] : roi[2]]) + roi[1]
         wl_from = "auto (strongest row step of the background)"
+        if not waterline_spans_frame(B[roi[1] : roi[3], roi[0] : roi[2]], wl - roi[1]):
+            wl, wl_from, wl_rejected = None, "auto: no water line spans the frame (none used)", True
     else:
         wl = float(opt.waterline)
         if not 0 <= wl < H:
@@ -759,10 +836,13 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
                 skew=b.skew,
                 length=b.length_px,
                 lam1=_lambda1(b),
+                lam2=principal_moments(b.cov)[1],
                 edge=b.touches_edge,
             )
         records.append(rec)
-    return _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len)
+    return _finish(
+        path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len, wl_rejected
+    )
 
 
 def _unwrap_axis(axis: np.ndarray) -> np.ndarray:
@@ -778,9 +858,11 @@ def _unwrap_axis(axis: np.ndarray) -> np.ndarray:
     return out
 
 
-def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len):
+def _finish(  # noqa: PLR0913
+    path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len, wl_rejected
+):
     df = pd.DataFrame(records)
-    for col in ("cx", "cy", "area", "axis", "skew", "length", "lam1"):
+    for col in ("cx", "cy", "area", "axis", "skew", "length", "lam1", "lam2"):
         if col not in df:
             df[col] = np.nan
     if "edge" not in df:
@@ -814,6 +896,25 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
         if not scale:
             scale_from = None
     mm_known = bool(scale)
+
+    # self-check per frame: the shape fit and jumps; a detection that fails either is dropped
+    area_a, lam1_a, lam2_a = (df[c].to_numpy(float) for c in ("area", "lam1", "lam2"))
+    if opt.target == "robot":
+        model, sigma = off.shape(), SIGMA_ROBOT
+    else:
+        model = ShapeModel(*(float(np.nanmedian(v[found])) for v in (area_a, lam1_a, lam2_a)))
+        sigma = SIGMA_BLOB
+    fit_score = np.where(found, shape_scores(area_a, lam1_a, lam2_a, model, sigma), np.nan)
+    fits = found & (fit_score >= SCORE_MIN)
+    fi = np.flatnonzero(fits)
+    jumps = jump_outliers(frames[fi], df["cx"].to_numpy(float)[fi], df["cy"].to_numpy(float)[fi], body_px)
+    fits[fi[jumps]] = False
+    n_rejected = int((found & ~fits).sum())
+    nofit = bool(fits.sum() < 2)  # nothing fits: measured as found, but every frame lost, metrics null
+    if not nofit:
+        df.loc[found & ~fits, ["cx", "cy", "area", "axis", "skew", "length", "lam1", "lam2"]] = np.nan
+        found = fits
+        df["found"] = found
 
     # orientation: unwrap, then choose nose vs tail once for the track
     ang = _unwrap_axis(df["axis"].to_numpy(float))
@@ -874,10 +975,14 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
             seg_id += 1
             start = i1
     seg[start : idx[-1] + 1] = seg_id
+    if nofit:
+        flag[:] = "lost"
     n_interp = int((flag == "interpolated").sum())
     n_lost = int((flag == "lost").sum())
     if n_lost:
         warnings.append(f"target not found in {n_lost} frame(s); {seg_id + 1} track segment(s)")
+    if n_rejected:
+        warnings.append(f"{n_rejected} detection(s) dropped by the self-check (shape fit or jump)")
 
     # world coordinates
     s_mm = scale if mm_known else 1.0  # px per (mm or, without a scale, px)
@@ -900,6 +1005,7 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
     for c, v in kin_cols.items():
         data[c] = v
     data["area_px"] = df["area"].to_numpy(float)
+    data["score"] = fit_score
     data["flag"] = flag
     data["segment"] = seg
     meta = dict(
@@ -932,7 +1038,7 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
             "hull outline centroid: segmented centroid minus the silhouette offset "
             f"({off.forward_px:.2f} px forward, {off.up_px:.2f} px up in the body frame)"
             if opt.target == "robot"
-            else "centroid of the segmented region"
+            else "blob centroid (centroid of the segmented region)"
         ),
         "background_frames": int(buf_len),
         "smoother": opt.smoother.info(src.fps),
@@ -941,6 +1047,38 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
     meta["extra"] = {"tracking": info, "smoother": opt.smoother.info(src.fps)}
     trial_units = make_trial(data, origin=str(path), **meta)
     metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known)
+    if nofit:
+        for key in [k for k in metrics if k != "definitions"]:
+            metrics[key] = math.nan
+        warnings.append(
+            f"no frame fits the target (median fit score {float(np.nanmedian(fit_score)):.2f}): "
+            "every frame lost, metrics null"
+        )
+    ok_idx = np.flatnonzero(flag == "ok")
+    third = max(1, len(ok_idx) // 3)
+    area_ok = df["area"].to_numpy(float)
+    facts = RunFacts(
+        target=opt.target,
+        view=opt.view,
+        fps=src.fps,
+        fps_from=src.fps_from,
+        frames=int(len(df)),
+        frames_ok=int(len(ok_idx)),
+        segments=int(seg_id + 1),
+        median_score=float(np.nanmedian(fit_score)),
+        area_early_px2=float(np.median(area_ok[ok_idx[:third]])) if len(ok_idx) >= 6 else math.nan,
+        area_late_px2=float(np.median(area_ok[ok_idx[-third:]])) if len(ok_idx) >= 6 else math.nan,
+        max_speed_bl_s=float(metrics.get("max_speed_bl_s", math.nan)),
+        flight_g_m_s2=float(metrics.get("flight_g_m_s2", math.nan)),
+        waterline_auto_rejected=wl_rejected,
+    )
+    verdict, quality = run_warnings(facts)
+    warnings.extend(quality)
+    info["verdict"] = verdict
+    info["frames_ok"] = int(len(ok_idx))
+    info["median_score"] = facts.median_score
+    metrics["verdict"] = verdict
+    metrics["warnings"] = list(warnings)
     out = data.copy()
     if not mm_known:
         for c in out.columns:
@@ -975,6 +1113,9 @@ def _metrics(trial: Trial, seg: np.ndarray, opt: TrackOptions, bl: float, wl, mm
         if not mm_known:
             m["exit_speed_m_s"] = m["flight_g_m_s2"] = math.nan
             m["definitions"]["units"] = "no scale: metrics in body lengths only; m/s and m/s² are null"
+        if opt.target == "blob":  # a blob's axis is not the robot's pitch
+            m.pop("pitch_at_exit_deg", None)
+            m["definitions"].pop("pitch_at_exit_deg", None)
     else:
         m = top_metrics(part, body_length_mm=bl, smoother=opt.smoother)
         if not mm_known:
