@@ -60,6 +60,10 @@ def track(
     ] = None,
     polarity: Annotated[str, typer.Option("--polarity", help="dark, bright or auto.")] = "auto",
     roi: Annotated[str | None, typer.Option("--roi", help="Search window X0,Y0,X1,Y1 (px).")] = None,
+    init: Annotated[
+        str | None,
+        typer.Option("--init", help="X,Y[@FRAME]: the target is at this pixel (in FRAME, default --start)."),
+    ] = None,
     fps: Annotated[float | None, typer.Option("--fps", help="Frame rate (default: the container's).")] = None,
     start: Annotated[int, typer.Option("--start", help="First frame (0-based).")] = 0,
     end: Annotated[int | None, typer.Option("--end", help="Stop before this frame.")] = None,
@@ -82,7 +86,7 @@ def track(
     from trackkit.config import load_robot
     from trackkit.report.tables import text_table
     from trackkit.report.track import metrics_document, metrics_row, write_outputs
-    from trackkit.vision.track import TrackOptions, parse_roi, track_video
+    from trackkit.vision.track import TrackOptions, parse_init, parse_roi, track_video
 
     options = TrackOptions(
         view=view,
@@ -92,6 +96,7 @@ def track(
         waterline=_waterline(waterline, waterline_px),
         polarity=polarity,
         roi=parse_roi(roi),
+        init=parse_init(init),
         fps=fps,
         start=start,
         end=end,
@@ -104,8 +109,7 @@ def track(
     robot_cfg = load_robot(robot)
     results = []
     for path in progress(paths, total=len(paths), label="tracking", quiet=quiet):
-        opts = TrackOptions(**{**options.__dict__})
-        results.append(track_video(path, opts, robot_cfg))
+        results.append(track_video(path, options, robot_cfg))
     if out is not None:
         for path, result in zip(paths, results, strict=True):
             folder = out if len(paths) == 1 else out / path.stem
@@ -116,11 +120,14 @@ def track(
             with atomic_path(out / "metrics.csv") as tmp:
                 pd.DataFrame([metrics_row(r) for r in results]).to_csv(tmp, index=False)
             write_json(out / "metrics.json", [metrics_document(r) for r in results])
+    for r in results:  # on stderr whatever the output format, one line each
+        name = Path(r.info["video"]).name
+        for w in r.info["warnings"]:
+            typer.echo(f"warning: {name}: {w}", err=True)
+        if r.info["verdict"] != "ok":
+            typer.echo(f"verdict: {name}: {r.info['verdict']}", err=True)
     if json:
         docs = [metrics_document(r) for r in results]
         print_json(docs[0] if len(docs) == 1 else docs)
         return
     typer.echo(text_table([metrics_row(r) for r in results]))
-    for r in results:
-        for w in r.info["warnings"]:
-            typer.echo(f"warning: {Path(r.info['video']).name}: {w}", err=True)

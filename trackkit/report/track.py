@@ -25,9 +25,12 @@ SIDE_ROW, TOP_ROW = leap.KEYS, swim.KEYS
 
 
 def metrics_document(result) -> dict[str, Any]:
-    """``metrics.json``: the metric keys at the top level, their definitions, and how it was tracked."""
+    """``metrics.json``: the metric keys at the top level, their definitions, the run's verdict and
+    warnings, and how it was tracked."""
     doc = {"video": result.info["video"], "view": result.info["view"]}
     doc.update(result.metrics)
+    doc["verdict"] = result.info["verdict"]  # the self-check (trackkit.vision.quality)
+    doc["warnings"] = list(result.info["warnings"])
     doc["tracking"] = {k: v for k, v in result.info.items() if k not in ("video", "view")}
     return doc
 
@@ -40,6 +43,7 @@ def metrics_row(result) -> dict[str, Any]:
         v = result.metrics.get(k)
         row[k] = None if v is None or (isinstance(v, float) and not math.isfinite(v)) else round(float(v), 4)
     row["tracked"] = f"{result.info['frames_tracked']}/{result.info['frames']}"
+    row["verdict"] = result.info["verdict"]
     return row
 
 
@@ -201,8 +205,10 @@ def markdown(result, files: list[Path], base: Path | None = None) -> str:
         f"{info['frames_interpolated']} interpolated; "
         f"scale {info['px_per_mm'] if info['px_per_mm'] else 'none'} px/mm ({info['scale_from']}); "
         f"water line {info['waterline_from']}; nose from {info['nose_from']}; "
-        f"reference point: {info['reference_point']}."
+        f"reference point: {info['reference_point']}. Verdict: **{info['verdict']}**."
     )
+    if info["warnings"]:
+        notes += "\n\nWarnings:\n\n" + "\n".join(f"- {w}" for w in info["warnings"])
     links = "\n".join(
         f"![{p.stem}]({p.relative_to(base) if base else p.name})" for p in files if p.suffix == ".png"
     )

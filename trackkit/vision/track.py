@@ -595,6 +595,11 @@ def _best_chain(
     if not tracks:
         return []
     tracks = sorted(tracks, key=lambda t: t.score(), reverse=True)
+    if opt.init is not None:  # the user's click picks the first tracklet
+        seeded = _seeded(tracks, opt.init, opt.start)
+        if seeded is not None:
+            tracks.remove(seeded)
+            tracks.insert(0, seeded)
     chain = [tracks[0]]
     for t in tracks[1:]:
         if len(t.hits) < 3:
@@ -628,6 +633,35 @@ def _best_chain(
         if ok:
             chain.append(t)
     return sorted(chain, key=lambda c: c.hits[0])
+
+
+def _seeded(
+    tracks: list[_Tracklet], init: tuple[float, float, int | None], start: int
+) -> _Tracklet | None:
+    """The tracklet whose region at the ``--init`` frame (or its first hit after it) is nearest the
+    clicked point, within its own length; None when no region is that near.
+
+    Examples
+    --------
+    >>> from trackkit.vision.segment import Blob
+    >>> a, b = _Tracklet(), _Tracklet()
+    >>> a.add(0, Blob(10.0, 10.0, 50.0, (1, 0, 1), 0.0, 0.0, 8.0, 40.0, False), (0, 0, 50.0, (), 8.0))
+    >>> b.add(0, Blob(90.0, 10.0, 50.0, (1, 0, 1), 0.0, 0.0, 8.0, 40.0, False), (0, 0, 50.0, (), 8.0))
+    >>> _seeded([a, b], (88.0, 12.0, None), 0) is b
+    True
+    """
+    x, y, k = init
+    k = start if k is None else k
+    best, best_d = None, math.inf
+    for t in tracks:
+        later = [i for i, h in enumerate(t.hits) if h >= k]
+        if not later or t.hits[later[0]] - k > 5:
+            continue
+        b = t.blobs[later[0]]
+        d = math.hypot(b.x_px - x, b.y_px - y)
+        if d <= max(b.length_px, 10.0) and d < best_d:
+            best, best_d = t, d
+    return best
 
 
 def _auto_polarity(frames: list[np.ndarray], B: np.ndarray, roi) -> str:
@@ -822,6 +856,12 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
     if not frame_ids:
         raise InputError(f"{path}: expected frames in the selected range, found none")
     chain = _best_chain(tracks, opt, src.fps, scale * bl_mm if (scale and bl_mm) else None)
+    if opt.init is not None and _seeded(tracks, opt.init, opt.start) is None:
+        x, y, k = opt.init
+        src.warnings.append(
+            f"--init {x:g},{y:g}@{opt.start if k is None else k}: expected a target region there, "
+            "found none; the target was chosen automatically"
+        )
     records = []
     by_frame = {k: b for t in chain for k, b in zip(t.hits, t.blobs, strict=True)}
     for k in frame_ids:
@@ -858,7 +898,7 @@ def _unwrap_axis(axis: np.ndarray) -> np.ndarray:
     return out
 
 
-def _finish(  # noqa: PLR0913
+def _finish(
     path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len, wl_rejected
 ):
     df = pd.DataFrame(records)
@@ -1077,8 +1117,6 @@ def _finish(  # noqa: PLR0913
     info["verdict"] = verdict
     info["frames_ok"] = int(len(ok_idx))
     info["median_score"] = facts.median_score
-    metrics["verdict"] = verdict
-    metrics["warnings"] = list(warnings)
     out = data.copy()
     if not mm_known:
         for c in out.columns:
