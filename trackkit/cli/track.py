@@ -41,7 +41,11 @@ def _waterline(waterline: str | None, waterline_px: float | None) -> str | float
 @command
 def track(
     videos: Annotated[
-        list[str], typer.Argument(help="Video files or globs (several give one metrics table).")
+        list[str],
+        typer.Argument(
+            help="Video files or globs (several give one metrics table); an image sequence is a glob of "
+            "images in quotes ('run/*.png') or a %0Nd pattern (run/img_%04d.png), with --fps."
+        ),
     ],
     view: Annotated[str, typer.Option("--view", help="side or top.")] = "side",
     target: Annotated[
@@ -86,6 +90,7 @@ def track(
     from trackkit.config import load_robot
     from trackkit.report.tables import text_table
     from trackkit.report.track import metrics_document, metrics_row, write_outputs
+    from trackkit.vision.sequence import is_image_sequence
     from trackkit.vision.track import TrackOptions, parse_init, parse_roi, track_video
 
     options = TrackOptions(
@@ -105,7 +110,9 @@ def track(
     options.validate()
     if (overlay or rrd) and out is None:
         raise InputError("--overlay/--rrd: expected --out DIR to write them into, found no --out")
-    paths = expand_inputs(videos, what="input video")
+    paths = []
+    for v in videos:  # an image sequence (glob of images or %0Nd) is one input; other globs expand
+        paths.extend([Path(v)] if is_image_sequence(v) else expand_inputs([v], what="input video"))
     robot_cfg = load_robot(robot)
     results = []
     for path in progress(paths, total=len(paths), label="tracking", quiet=quiet):

@@ -115,8 +115,9 @@ def jump_outliers(k: np.ndarray, x: np.ndarray, y: np.ndarray, body_px: float) -
     interpolation between ``i-1`` and ``i+1``, and linear extrapolation from
     ``i-2, i-1`` and from ``i+1, i+2``. A detection that none of them comes near
     is a jump (a one-frame capture by clutter); its honest neighbours keep at
-    least one prediction made without it. The limit grows by half the
-    neighbours' step (a fast, accelerating target is predicted less well).
+    least one prediction made without it. The limit grows by a quarter of the
+    neighbours' step per frame from the nearest of them (a fast, accelerating
+    target is predicted less well).
 
     Examples
     --------
@@ -136,7 +137,8 @@ def jump_outliers(k: np.ndarray, x: np.ndarray, y: np.ndarray, body_px: float) -
     def miss(a: int, b: int, i: int) -> float:
         step = (p[b] - p[a]) / (k[b] - k[a])
         pred = p[a] + step * (k[i] - k[a])
-        return float(np.hypot(*(p[i] - pred))) - 0.5 * float(np.hypot(*step)) * abs(k[i] - k[a])
+        near = min(abs(k[i] - k[a]), abs(k[i] - k[b]))  # frames from the nearest support
+        return float(np.hypot(*(p[i] - pred))) - 0.25 * float(np.hypot(*step)) * near
 
     for i in range(n):
         misses = []

@@ -73,8 +73,8 @@ from trackkit.vision.quality import (
     waterline_spans_frame,
 )
 from trackkit.vision.segment import BLUR_KSIZE, BLUR_PX, Blob, Candidates, candidates, disc, measure
+from trackkit.vision.sequence import open_source
 from trackkit.vision.silhouette import silhouette_moments
-from trackkit.vision.source import VideoSource
 
 VIEWS = ("side", "top")
 #: In large frames a confirmed lone target is followed in a window around its prediction; the
@@ -635,9 +635,7 @@ def _best_chain(
     return sorted(chain, key=lambda c: c.hits[0])
 
 
-def _seeded(
-    tracks: list[_Tracklet], init: tuple[float, float, int | None], start: int
-) -> _Tracklet | None:
+def _seeded(tracks: list[_Tracklet], init: tuple[float, float, int | None], start: int) -> _Tracklet | None:
     """The tracklet whose region at the ``--init`` frame (or its first hit after it) is nearest the
     clicked point, within its own length; None when no region is that near.
 
@@ -664,6 +662,19 @@ def _seeded(
     return best
 
 
+def _whole_video_frames(path: str | Path, fps: float | None, n: int) -> list[np.ndarray]:
+    """``n`` grey frames spread evenly over the whole video (for the background of a --start/--end run).
+
+    The whole file is decoded (streamed; only the ``n`` frames are kept).
+    """
+    src = open_source(path, fps=fps)
+    total = src.container_frames
+    if total <= 0:
+        return []
+    keep = set(np.linspace(0, total - 1, min(n, total)).round().astype(int).tolist())
+    return [g for k, g in src.frames() if k in keep]
+
+
 def _auto_polarity(frames: list[np.ndarray], B: np.ndarray, roi) -> str:
     x0, y0, x1, y1 = roi
     dark = bright = 0.0
@@ -686,7 +697,7 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
     """
     opt = options
     opt.validate()
-    src = VideoSource(path, fps=opt.fps, start=opt.start, end=opt.end)
+    src = open_source(path, fps=opt.fps, start=opt.start, end=opt.end)
     W, H = src.width, src.height
     roi = opt.roi or (0, 0, W, H)
     roi = (max(roi[0], 0), max(roi[1], 0), min(roi[2], W), min(roi[3], H))
@@ -713,7 +724,10 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
                 silhouette_offset(robot, opt.view, scale, open_px=opt.open_px)
         if len(buf) >= nbuf:
             break
-    B = median_background([g for _, g in buf])
+    bg_frames = [g for _, g in buf]
+    if opt.start > 0 or opt.end is not None:  # the background from the whole video, not the selection
+        bg_frames = _whole_video_frames(path, opt.fps, 25) or bg_frames
+    B = median_background(bg_frames)
     wl_rejected = False
     if opt.waterline == "none" or opt.view == "top":
         wl = None
@@ -730,7 +744,7 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
         wl_from = "--waterline-px"
     polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
     if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
-        B = median_background([g for _, g in buf], polarity=polarity)
+        B = median_background(bg_frames, polarity=polarity)
 
     # detection at reduced resolution (large frames), precise measurement at full resolution
     f = max(1, int(round(math.sqrt((roi[2] - roi[0]) * (roi[3] - roi[1]) / 120_000))))
