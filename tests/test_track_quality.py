@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 from pathlib import Path
 
 import cv2
@@ -23,7 +24,7 @@ from trackkit.vision.quality import (
     waterline_spans_frame,
 )
 from trackkit.vision.render import Nuisances, render_side_video
-from trackkit.vision.sequence import ImageSequence, is_image_sequence
+from trackkit.vision.sequence import ImageSequence, is_image_sequence, sequence_files
 from trackkit.vision.track import TrackOptions, parse_init, track_video
 
 ROBOT = load_robot()
@@ -152,20 +153,28 @@ def _leap(n: int = 48, fps: float = 240.0) -> pd.DataFrame:
 
 
 @pytest.fixture(scope="module")
-def tethered(tmp_path_factory):
-    """Side view, 1.4 px/mm; a 2 mm tether from the tail straight up to the top border at a steep angle."""
-    tmp = tmp_path_factory.mktemp("tether")
-    s = 1.4
+def leap_render(tmp_path_factory):
+    """Side view, 1.4 px/mm, 480×320, no tether: frames and truth."""
+    tmp = tmp_path_factory.mktemp("leap")
     gt = render_side_video(
         _leap(),
         ROBOT,
         tmp / "raw.avi",
         fps=240.0,
-        px_per_mm=s,
+        px_per_mm=1.4,
         size=(480, 320),
         nuisances=Nuisances(tether_mm=0.0),
     )
-    frames = _frames(tmp / "raw.avi")
+    return _frames(tmp / "raw.avi"), gt
+
+
+@pytest.fixture(scope="module")
+def tethered(tmp_path_factory, leap_render):
+    """The leap with a 2 mm tether from the tail straight up to the top border at a steep angle."""
+    tmp = tmp_path_factory.mktemp("tether")
+    s = 1.4
+    frames, gt = leap_render
+    frames = [f.copy() for f in frames]
     for f, (_, g) in zip(frames, gt.iterrows(), strict=True):
         a = math.radians(g.angle_deg)
         tx, ty = g.x_px - 45 * s * math.cos(a), g.y_px + 45 * s * math.sin(a)
@@ -191,19 +200,11 @@ def test_steep_tether_to_the_border_is_cut_off(tethered):
     assert res.info["verdict"] == "ok"
 
 
-def test_dark_patch_larger_than_the_robot_is_never_an_ok_lock(tmp_path):
+def test_dark_patch_larger_than_the_robot_is_never_an_ok_lock(tmp_path, leap_render):
     """A dark patch 2.5 body lengths wide drifts across the bottom; the robot swims through it."""
     s = 1.4
-    gt = render_side_video(
-        _leap(),
-        ROBOT,
-        tmp_path / "raw.avi",
-        fps=240.0,
-        px_per_mm=s,
-        size=(480, 320),
-        nuisances=Nuisances(tether_mm=0.0),
-    )
-    frames = _frames(tmp_path / "raw.avi")
+    frames, gt = leap_render
+    frames = [f.copy() for f in frames]
     for i, f in enumerate(frames):
         cv2.ellipse(f, (int(60 + 1.5 * i), 270), (110, 35), 0, 0, 360, (55, 55, 55), -1, cv2.LINE_AA)
     path = _write(tmp_path / "patch.mkv", frames, 240.0)
@@ -273,15 +274,14 @@ def test_image_sequence_tracks_like_the_video(tmp_path, ball):
     for i, f in enumerate(_frames(path)):
         cv2.imwrite(str(tmp_path / f"img_{i:04d}.png"), f)
     assert is_image_sequence(tmp_path / "img_%04d.png") and is_image_sequence(tmp_path / "*.png")
+    assert sequence_files(tmp_path / "img_%04d.png") == sequence_files(str(tmp_path / "*.png"))
     with pytest.raises(InputError, match="expected --fps for an image sequence"):
         ImageSequence(tmp_path / "*.png")
     opts = TrackOptions(view="side", target="blob", waterline="none", fps=100.0)
     a = track_video(tmp_path / "img_%04d.png", opts, ROBOT).trial.data
-    b = track_video(str(tmp_path / "*.png"), opts, ROBOT).trial.data
     v = track_video(path, opts, ROBOT).trial.data
-    assert len(a) == len(b) == len(v) == len(gt)
-    np.testing.assert_allclose(a["x_px"], v["x_px"], atol=1e-6)
-    np.testing.assert_allclose(b["y_px"], v["y_px"], atol=1e-6)
+    assert len(a) == len(v) == len(gt)
+    np.testing.assert_allclose(a[["x_px", "y_px"]], v[["x_px", "y_px"]], atol=1e-6)
 
 
 def test_start_end_background_comes_from_the_whole_video():
@@ -299,11 +299,12 @@ def test_start_end_background_comes_from_the_whole_video():
     assert opts.open_px is None  # the caller's options are not changed
 
 
-def test_wrong_fps_is_named(tmp_path):
-    """The bundled 240 fps leap told it was 60 fps: g comes out 16× too small, and the warning says so."""
-    info = json.loads((VIDEO / "side_leap_truth.json").read_text())
-    opts = TrackOptions(view="side", px_per_mm=info["px_per_mm"], waterline=info["waterline_px"], fps=60.0)
-    res = track_video(VIDEO / "side_leap.mp4", opts, ROBOT)
+def test_wrong_fps_is_named(ball):
+    """The 100 fps ball (g = 9.81 m/s² at 0.3466 px/mm) told it was 25 fps: g comes out 16× too small."""
+    path, _ = ball
+    opts = TrackOptions(view="side", target="blob", waterline="none", px_per_mm=3400 / 9810, fps=25.0)
+    res = track_video(path, opts, ROBOT)
     assert res.metrics["flight_g_m_s2"] == pytest.approx(9.81 / 16, rel=0.05)
     assert res.info["verdict"] == "suspect"
-    assert any("check --fps: --fps is 60 (240 fps would give 9.81)" in w for w in res.info["warnings"])
+    hint = re.compile(r"check --fps: --fps is 25 \((99|100|101) fps would give 9\.81\)")
+    assert any(hint.search(w) for w in res.info["warnings"]), res.info["warnings"]
