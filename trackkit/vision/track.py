@@ -6,7 +6,8 @@ Pipeline (one pass over the video, frames streamed):
    first frames (:mod:`trackkit.vision.background`); water line given, detected in
    it (``auto``) or absent.
 2. **Segmentation and association** (:mod:`trackkit.vision.segment`): each frame is
-   searched only in a window around the position predicted from the last two
+   opened with a disc of :func:`open_px_for` (a fraction of the body's width in px: the
+   tether and splash are cut off), searched only in a window around the position predicted from the last two
    measurements (constant velocity); a component is accepted only within the gate
    ``max_speed_bl_s × size / fps`` (+ 10 % of the size) of the prediction, the size
    being the body length in px when the scale is known, else the region's length
@@ -35,7 +36,11 @@ Pipeline (one pass over the video, frames streamed):
    flagged ``interpolated``; longer runs are flagged ``lost`` and split the track into
    ``segment``s; metrics use the longest segment. Frames whose region touches the
    image border are flagged ``edge``.
-7. **Derivatives**: Savitzky–Golay (:mod:`trackkit.analysis.kinematics`) per segment;
+7. **Self-check** (:mod:`trackkit.vision.quality`): a per-frame shape-fit ``score``
+   (robot: the silhouette's area and second moments at the scale; blob: the track's own);
+   detections that do not fit or jump are dropped before step 6, so a wrong lock is
+   ``lost``/``interpolated``, never ``ok``; a run ``verdict`` and warnings.
+8. **Derivatives**: Savitzky–Golay (:mod:`trackkit.analysis.kinematics`) per segment;
    the window is in the trial metadata and the metric definitions.
 """
 
