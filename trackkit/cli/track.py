@@ -62,7 +62,9 @@ def track(
     waterline: Annotated[
         str | None, typer.Option("--waterline", help="auto (detect, default) or none (no water).")
     ] = None,
-    polarity: Annotated[str, typer.Option("--polarity", help="dark, bright or auto.")] = "auto",
+    polarity: Annotated[
+        str, typer.Option("--polarity", help="dark, bright, either (per pixel) or auto (per clip).")
+    ] = "auto",
     roi: Annotated[str | None, typer.Option("--roi", help="Search window X0,Y0,X1,Y1 (px).")] = None,
     init: Annotated[
         str | None,

@@ -4,7 +4,9 @@ In a window ``(x0, y0, x1, y1)`` of a grey frame ``img`` with background ``B``:
 
 1. Gain: ``g`` = median of ``img`` over the window border / median of ``B`` there
    (global lighting flicker and slow drifts).
-2. Contrast image ``D = g B − img`` (dark target) or ``img − g B`` (bright target).
+2. Contrast image ``D = g B − img`` (dark target), ``img − g B`` (bright target) or
+   ``|g B − img|`` (``either``: polarity decided per pixel, for a target that passes
+   from a dark region onto a light one).
 3. Binary mask ``blur(D) > threshold`` (Gaussian, :data:`BLUR_PX`), closed (3×3: bridges the meniscus line and
    compression gaps across the body) and opened with a disc of ``open_px``
    (removes the tether, droplets and noise thinner than the disc).
@@ -145,6 +147,8 @@ def contrast_image(
     gain = min(max(gain, 0.7), 1.4)
     if polarity == "dark":  # mixed uint8/float32 inputs, float32 out: no converted copy of the window
         D = cv2.addWeighted(Br, gain, img_r, -1.0, 0.0, dtype=cv2.CV_32F)
+    elif polarity == "either":  # per pixel: darker or brighter than the background both count
+        D = np.abs(cv2.addWeighted(Br, gain, img_r, -1.0, 0.0, dtype=cv2.CV_32F))
     else:
         D = cv2.addWeighted(img_r, 1.0, Br, -gain, 0.0, dtype=cv2.CV_32F)
     if noise is None:
@@ -210,7 +214,10 @@ def measure(
             sel = inside & part
             if sel.sum() >= 10:
                 level = np.where(part, _grey_median(img_u8[sel][::3]), level)
-    full = cand.gain * Br - level if polarity == "dark" else level - cand.gain * Br
+    if polarity == "either":  # the full contrast of the target's own level against each pixel's background
+        full = np.abs(cand.gain * Br - level)
+    else:
+        full = cand.gain * Br - level if polarity == "dark" else level - cand.gain * Br
     full = np.maximum(full, 3.0 * cand.noise)
     # the blurred mask reaches past the edge: the interior is what is at least half covered
     # (unblurred), eroded by the rim the motion blur can widen

@@ -86,7 +86,7 @@ VIEWS = ("side", "top")
 #: whole ROI is then scanned (at reduced resolution) every this many frames for new targets.
 SCAN_EVERY = 10
 TARGETS = ("robot", "blob")
-POLARITIES = ("dark", "bright", "auto")
+POLARITIES = ("dark", "bright", "either", "auto")
 #: Attachments thinner than this fraction of the body's width in the view are cut off (opening).
 OPEN_FRACTION = 0.2
 
@@ -438,7 +438,9 @@ class _Detector:
 
     def _diff(self, small: np.ndarray) -> np.ndarray:
         d = self.Bs - small.astype(np.float32)
-        return cv2.GaussianBlur(d if self.polarity == "dark" else -d, BLUR_KSIZE, BLUR_PX)
+        if self.polarity == "either":
+            d = np.abs(d)
+        return cv2.GaussianBlur(d if self.polarity in ("dark", "either") else -d, BLUR_KSIZE, BLUR_PX)
 
     def calibrate(self, frames: list[np.ndarray]) -> None:
         """Noise and an initial threshold from the buffered frames."""
