@@ -128,7 +128,7 @@ def fit_camera(
     return Camera(px_per_mm, float(w / 2 - px_per_mm * cx), float(h / 2 + px_per_mm * cv), w, h)
 
 
-def _transform(
+def pose_polygons(
     polys: list[np.ndarray], x: float, y: float, angle_deg: float, cam: Camera
 ) -> list[np.ndarray]:
     """Body-frame mm polygons -> image px (y down) at pose (x, y in lab mm, angle ccw)."""
@@ -141,6 +141,10 @@ def _transform(
         px, py = cam.to_px(lx, ly)
         out.append(np.column_stack([px, py]))
     return out
+
+
+#: The former private name, still imported by the tracker.
+_transform = pose_polygons
 
 
 def coverage(polys_px: list[list[np.ndarray]], shape: tuple[int, int]) -> tuple[np.ndarray, tuple[int, int]]:
@@ -201,7 +205,7 @@ def _frame_times(track: pd.DataFrame, fps: float) -> np.ndarray:
     return t[0] + np.arange(n) / fps
 
 
-class _Video:
+class VideoFile:
     """Atomic video writer (codec from the file suffix)."""
 
     def __init__(self, path: str | Path, fps: float, size: tuple[int, int], quality: int):
@@ -231,7 +235,7 @@ class _Video:
             self._ctx.__exit__(RuntimeError, RuntimeError("render failed"), None)
 
 
-def _gradient(w: int, h: int, amp: float) -> np.ndarray:
+def lighting_gradient(w: int, h: int, amp: float) -> np.ndarray:
     ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
     lin = amp * (0.5 - xs / max(w - 1, 1)) * 0.7 + amp * 0.3 * (0.5 - ys / max(h - 1, 1))
     r2 = ((xs - w / 2) / (0.75 * w)) ** 2 + ((ys - h / 2) / (0.75 * h)) ** 2
@@ -249,7 +253,9 @@ class _Particle:
     kind: str  # "drop" or "bubble"
 
 
-def _splash(t: np.ndarray, x: np.ndarray, z: np.ndarray, rng: np.random.Generator) -> list[_Particle]:
+def splash_particles(
+    t: np.ndarray, x: np.ndarray, z: np.ndarray, rng: np.random.Generator
+) -> list[_Particle]:
     """Droplets (mm, m/s) at each water-line crossing, and bubbles under water."""
     out: list[_Particle] = []
     above = z > 0
@@ -283,7 +289,7 @@ def _splash(t: np.ndarray, x: np.ndarray, z: np.ndarray, rng: np.random.Generato
     return out
 
 
-def _draw_particles(img: np.ndarray, parts: list[_Particle], t: float, cam: Camera) -> None:
+def draw_particles(img: np.ndarray, parts: list[_Particle], t: float, cam: Camera) -> None:
     one = 1 << 4
     for p in parts:
         dt = t - p.t0
@@ -391,12 +397,12 @@ def _render(
         return x + tail_x * math.cos(ar), v + tail_x * math.sin(ar)
 
     # static background
-    base = np.full((h, w), 150.0, np.float32) + _gradient(w, h, nz.gradient)
+    base = np.full((h, w), 150.0, np.float32) + lighting_gradient(w, h, nz.gradient)
     rows = np.arange(h, dtype=np.float32)[:, None]
     if view == "side":
         water = rows >= cam.oy
         depth = np.clip((rows - cam.oy) / max(h - cam.oy, 1), 0, 1)
-        base = np.where(water, 150.0 - 35.0 * depth, 205.0) + _gradient(w, h, nz.gradient)
+        base = np.where(water, 150.0 - 35.0 * depth, 205.0) + lighting_gradient(w, h, nz.gradient)
         base = base.astype(np.float32)
         robot_value_air, robot_value_water = 35.0, 70.0
         robot_map = np.broadcast_to(np.where(water, robot_value_water, robot_value_air), (h, w)).astype(
@@ -406,12 +412,12 @@ def _render(
         tex = cv2.GaussianBlur(rng.normal(0, 1, (h, w)).astype(np.float32), (0, 0), 9.0)
         base = base + 8.0 * tex / max(float(tex.std()), 1e-6)
         robot_map = np.full((h, w), 45.0, np.float32)
-    parts = _splash(ttrack, pose["x_mm"], pose[vcol], rng) if (view == "side" and nz.splash) else []
+    parts = splash_particles(ttrack, pose["x_mm"], pose[vcol], rng) if (view == "side" and nz.splash) else []
     n_sub = max(1, nz.blur_subframes)
     offsets = (np.linspace(-0.5, 0.5, n_sub) if n_sub > 1 else np.zeros(1)) * nz.exposure / fps
     ys_c, xs_c = np.mgrid[0 : h // 4 + 1, 0 : w // 4 + 1].astype(np.float32) * 4.0
     out_rows = []
-    video = _Video(path, fps, (w, h), nz.quality)
+    video = VideoFile(path, fps, (w, h), nz.quality)
     ok = False
     try:
         for k, tf in enumerate(t_frames):
@@ -423,20 +429,20 @@ def _render(
             poses = []
             for dt in offsets:
                 x, v, a, rud = at(tf + dt)
-                poses.append(_transform(polys(rud), x, v, a, cam))
+                poses.append(pose_polygons(polys(rud), x, v, a, cam))
             cov, (x0, y0) = coverage(poses, (h, w))
             ph, pw = cov.shape
             if ph and pw:
                 sl = (slice(y0, y0 + ph), slice(x0, x0 + pw))
                 frame[sl] = frame[sl] * (1 - cov) + robot_map[sl] * cov
             if parts:
-                _draw_particles(frame, parts, tf, cam)
+                draw_particles(frame, parts, tf, cam)
             if view == "side" and nz.meniscus:
-                _meniscus(frame, cam, cov, (x0, y0), rng)
+                draw_meniscus(frame, cam, cov, (x0, y0), rng)
             gain = 1.0 + nz.flicker * math.sin(2 * math.pi * 7.0 * tf)
             frame *= gain
             if view == "top" and nz.caustics > 0:
-                frame *= _caustics(xs_c, ys_c, tf, nz.caustics, (w, h))
+                frame *= caustics_gain(xs_c, ys_c, tf, nz.caustics, (w, h))
             if nz.noise_sigma > 0:
                 frame += rng.normal(0.0, nz.noise_sigma, frame.shape).astype(np.float32)
             video.write(np.clip(frame + 0.5, 0, 255).astype(np.uint8))
@@ -460,7 +466,7 @@ def _render(
     return gt
 
 
-def _meniscus(frame: np.ndarray, cam: Camera, cov: np.ndarray, corner: tuple[int, int], rng) -> None:
+def draw_meniscus(frame: np.ndarray, cam: Camera, cov: np.ndarray, corner: tuple[int, int], rng) -> None:
     """Dark band with a bright edge at the water line (in front of the robot); water climbing the body."""
     y = cam.oy
     iy = int(round(y))
@@ -481,7 +487,7 @@ def _meniscus(frame: np.ndarray, cam: Camera, cov: np.ndarray, corner: tuple[int
                 cv2.fillPoly(frame, [np.round(tri * 16).astype(np.int32)], 110.0, cv2.LINE_AA, 4)
 
 
-def _caustics(xs: np.ndarray, ys: np.ndarray, t: float, amp: float, size: tuple[int, int]) -> np.ndarray:
+def caustics_gain(xs: np.ndarray, ys: np.ndarray, t: float, amp: float, size: tuple[int, int]) -> np.ndarray:
     """Moving caustic gain field (1 + amp * pattern), computed at 1/4 resolution."""
     waves = ((0.045, 0.021, 3.1), (-0.017, 0.041, -2.3), (0.030, -0.035, 2.7))
     acc = np.zeros_like(xs)
