@@ -256,6 +256,14 @@ class Scene:
         """Video file suffix of the scene's codec."""
         return CODECS[self.nuisances.codec]
 
+    @property
+    def travel_bl(self) -> float:
+        """Path length of the reference point over the frames, in body lengths (slow targets: < 1)."""
+        v = self.truth["z_mm" if self.view == "side" else "y_mm"].to_numpy(float)
+        return float(
+            np.hypot(np.diff(self.truth["x_mm"].to_numpy(float)), np.diff(v)).sum() / self.body_length_mm
+        )
+
     def describe(self) -> dict:
         """Everything drawn, as a flat JSON-able dict."""
         return {
@@ -267,6 +275,7 @@ class Scene:
             "n_frames": self.n_frames,
             "size": list(self.size),
             "waterline_px": self.waterline_px,
+            "travel_bl": self.travel_bl,
             **asdict(self.nuisances),
         }
 
@@ -618,14 +627,29 @@ def _interp(track: pd.DataFrame, cols: list[str], tt: np.ndarray) -> dict[str, n
 
 
 def _fit_camera(
-    xs: np.ndarray, vs: np.ndarray, view: str, px_per_mm: float, bl_mm: float, max_size: tuple[int, int]
+    xs: np.ndarray,
+    vs: np.ndarray,
+    view: str,
+    px_per_mm: float,
+    bl_mm: float,
+    max_size: tuple[int, int],
+    rng: np.random.Generator,
 ) -> Camera:
+    """A camera seeing the window's path with at least 0.9 BL around it, plus up to 3.2 BL more
+    field of view (drawn, off-centre) where ``max_size`` leaves room; the scale is lowered when even
+    the least field of view would not fit."""
     margin = 0.9 * bl_mm
     lo_v, hi_v = float(vs.min()) - margin, float(vs.max()) + margin
     if view == "side":  # the water line, some air and some water are always in view
         lo_v, hi_v = min(lo_v, -0.5 * bl_mm), max(hi_v, 0.5 * bl_mm)
     lo_x, hi_x = float(xs.min()) - margin, float(xs.max()) + margin
     s = min(px_per_mm, (max_size[0] - 4) / (hi_x - lo_x), (max_size[1] - 4) / (hi_v - lo_v))
+    extra = rng.uniform(0.0, 3.2, 2) * bl_mm
+    split = rng.uniform(0.0, 1.0, 2)
+    ex = min(float(extra[0]), (max_size[0] - 4) / s - (hi_x - lo_x))
+    ev = min(float(extra[1]), (max_size[1] - 4) / s - (hi_v - lo_v))
+    lo_x, hi_x = lo_x - split[0] * ex, hi_x + (1 - split[0]) * ex
+    lo_v, hi_v = lo_v - split[1] * ev, hi_v + (1 - split[1]) * ev
     w = int(min(max_size[0], max(128, 16 * math.ceil((hi_x - lo_x) * s / 16))))
     h = int(min(max_size[1], max(96, 16 * math.ceil((hi_v - lo_v) * s / 16))))
     return Camera(s, float(w / 2 - s * 0.5 * (lo_x + hi_x)), float(h / 2 + s * 0.5 * (lo_v + hi_v)), w, h)
@@ -723,7 +747,9 @@ def random_scene(
     t_frames = t0 + np.arange(n_frames) / fps
     vcol, acol = ("z_mm", "pitch_deg") if view == "side" else ("y_mm", "heading_deg")
     pose = _interp(track, ["x_mm", vcol, acol, "angle_deg"], t_frames)
-    cam = _fit_camera(pose["x_mm"], pose[vcol], view, px_per_mm, bl, max_size)
+    cam = _fit_camera(
+        pose["x_mm"], pose[vcol], view, px_per_mm, bl, max_size, np.random.default_rng([int(seed), 4])
+    )
     shake = _shake(np.random.default_rng([int(seed), 2]), n_frames, fps, nz.shake_px)
     xp, yp = cam.to_px(pose["x_mm"], pose[vcol])
     truth = pd.DataFrame(

@@ -1,0 +1,357 @@
+"""Scorecard: the current tracker on seeded random scenes, per nuisance.
+
+Draws ``--n`` scenes with :func:`trackkit.vision.scenes.random_scene` (seeds
+``--seed`` .. ``--seed + n − 1``, side and top views alternating, ``--frames``
+frames each), renders each into a temporary folder with its drawn codec, tracks
+it with the options given correctly (view, ``px_per_mm``, the water-line row, fps)
+through :func:`track_scene` — the one place that calls the tracker — and compares
+frame by frame with the exact ground truth (the body reference point, px).
+
+Per scene: the median and 95th percentile of the position error over the frames
+that have a position, the frames without one, the **wrong-lock frames flagged
+ok** (error > half a body length and flag ``ok``), and the leap / swim metrics
+against the #5 tolerances (tests/test_track_video.py: leap height ±0.03 BL, leap
+length ±0.05 BL, exit speed ±3 %, exit angle ±2°, max speed ±2 %; top view: max
+speed ±2 %, max turn rate ±3 % (turns only), mean speed ±2 %). A metric the
+truth has (finite) and the tracker does not counts as a miss.
+
+Per nuisance (binned) a table row: scenes, the median and p95 of the pooled frame
+errors, the worst scene (highest median) and its median, wrong-lock ok frames over
+all frames, frames without a position, and metrics within tolerance. Targets of
+issue #10: on every scene median ≤ 0.5 px and p95 ≤ 1.5 px, worst median ≤ 1 px,
+zero wrong-lock ok frames.
+
+Writes ``scorecard.md`` and ``scorecard.json`` into ``--out`` (default
+``./track_scorecard``) and prints the markdown. Keep ``--keep`` to leave the
+rendered videos and truth files there too (to replay a failing scene with
+``trackkit track``).
+
+Run: ``python benchmarks/track_scorecard.py [--n 60] [--seed 1000] [--frames 120]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tempfile
+import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from trackkit.atomic import atomic_path, write_json
+from trackkit.config import Robot, load_robot
+from trackkit.vision.scenes import VIEWS, Scene, random_scene, render_scene
+
+#: #5 tolerances: metric -> (kind, tolerance); "abs" in the metric's unit, "rel" a fraction.
+TOLERANCES = {
+    "side": {
+        "leap_height_bl": ("abs", 0.03),
+        "leap_length_bl": ("abs", 0.05),
+        "exit_speed_m_s": ("rel", 0.03),
+        "exit_angle_deg": ("abs", 2.0),
+        "max_speed_bl_s": ("rel", 0.02),
+    },
+    "top": {
+        "max_speed_bl_s": ("rel", 0.02),
+        "max_turn_rate_deg_s": ("rel", 0.03),
+        "mean_speed_bl_s": ("rel", 0.02),
+    },
+}
+
+#: Nuisance -> bins: a list of (label, predicate on the scene's description dict).
+BINS: dict[str, list[tuple[str, object]]] = {}
+
+
+def _ranges(key: str, edges: list[float], off: bool = False) -> list[tuple[str, object]]:
+    out: list[tuple[str, object]] = []
+    if off:
+        out.append(("off", lambda d, k=key: d[k] == 0))
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        out.append((f"{lo:g}–{hi:g}", lambda d, k=key, lo=lo, hi=hi: d[k] != 0 and lo <= d[k] < hi))
+    out[-1] = (out[-1][0], lambda d, k=key, lo=edges[-2], hi=edges[-1]: d[k] != 0 and lo <= d[k] <= hi)
+    return out
+
+
+def _onoff(key: str) -> list[tuple[str, object]]:
+    return [("off", lambda d, k=key: not d[k]), ("on", lambda d, k=key: bool(d[k]))]
+
+
+def _choices(key: str, values: tuple) -> list[tuple[str, object]]:
+    return [(str(v), lambda d, k=key, v=v: d[k] == v) for v in values]
+
+
+BINS.update(
+    {
+        "view": _choices("view", VIEWS),
+        "motion": _choices("motion", ("swim", "pitch_up", "leap", "turn")),
+        "travel_bl": _ranges("travel_bl", [0.0, 0.5, 1.0, 2.0, 99.0]),
+        "px_per_mm": _ranges("px_per_mm", [0.0, 1.0, 1.5, 2.2, 3.01]),
+        "fps": _ranges("fps", [60, 120, 250, 500, 1001]),
+        "contrast_gl": _ranges("contrast_gl", [8, 15, 25, 40, 60.01]),
+        "polarity": _choices("polarity", ("dark", "bright")),
+        "background": _choices("background", ("plain", "static", "flow")),
+        "patches": _onoff("patches"),
+        "gradient_gl": _ranges("gradient_gl", [0, 20, 40, 60.01]),
+        "flicker": _ranges("flicker", [0.1, 0.2, 0.31], off=True),
+        "tether_mm": _ranges("tether_mm", [1, 2, 3.01], off=True),
+        "tether_steep": [
+            ("no tether", lambda d: d["tether_mm"] == 0),
+            ("steep (60–120°)", lambda d: d["tether_mm"] > 0 and 60 <= d["tether_dir_deg"] % 360 <= 120),
+            ("other direction", lambda d: d["tether_mm"] > 0 and not 60 <= d["tether_dir_deg"] % 360 <= 120),
+        ],
+        "blur_subframes": [
+            ("1", lambda d: d["blur_subframes"] <= 1),
+            ("2–4", lambda d: 2 <= d["blur_subframes"] <= 4),
+            ("5–7", lambda d: d["blur_subframes"] >= 5),
+        ],
+        "defocus_px": _onoff("defocus_px"),
+        "noise_gl": _ranges("noise_gl", [0, 2, 4, 8.01]),
+        "codec": _choices("codec", ("mp4v", "MJPG", "FFV1")),
+        "glare": _onoff("glare"),
+        "debris": _onoff("debris"),
+        "bubbles": _onoff("bubbles"),
+        "splash": _onoff("splash"),
+        "meniscus": _onoff("meniscus"),
+        "shake_px": _onoff("shake_px"),
+        "distractors": _onoff("distractors"),
+        "caustics": _onoff("caustics"),
+    }
+)
+
+
+def track_scene(scene: Scene, path: Path, robot: Robot) -> tuple[pd.DataFrame, dict]:
+    """Track one rendered scene with the current tracker; the only call into it.
+
+    Returns the per-frame table (at least ``frame, x_px, y_px, flag``) and the metrics.
+    """
+    from trackkit.vision.track import TrackOptions, track_video
+
+    opts = TrackOptions(
+        view=scene.view,
+        px_per_mm=scene.px_per_mm,
+        waterline=scene.waterline_px if scene.view == "side" else "none",
+        fps=scene.fps,
+    )
+    result = track_video(path, opts, robot)
+    return result.trial.data, dict(result.metrics)
+
+
+def metric_checks(scene: Scene, measured: dict) -> dict[str, dict]:
+    """Each toleranced metric the truth has: truth, measured, error, within tolerance."""
+    out = {}
+    for key, (kind, tol) in TOLERANCES[scene.view].items():
+        if key == "max_turn_rate_deg_s" and scene.motion != "turn":
+            continue  # a straight swim has no turn to measure (a relative tolerance of ~0 is meaningless)
+        true = scene.metrics.get(key, math.nan)
+        if not np.isfinite(true):
+            continue
+        got = measured.get(key, math.nan)
+        got = math.nan if got is None else float(got)
+        err = got - true
+        limit = tol * abs(true) if kind == "rel" else tol
+        out[key] = {
+            "truth": true,
+            "measured": got,
+            "error": err,
+            "tolerance": limit,
+            "ok": bool(np.isfinite(err) and abs(err) <= limit),
+        }
+    return out
+
+
+def score_scene(scene: Scene, robot: Robot, folder: Path) -> dict:
+    """Render, track and score one scene; a tracker failure is recorded, not raised."""
+    sc = render_scene(scene, folder, robot)
+    row = {**scene.describe(), "video": sc.path.name}
+    t0 = time.perf_counter()
+    try:
+        data, measured = track_scene(sc, sc.path, robot)
+    except Exception as exc:  # the scorecard records every failure and goes on
+        row.update(error=f"{type(exc).__name__}: {exc}".splitlines()[0], track_s=time.perf_counter() - t0)
+        row["trace"] = traceback.format_exc(limit=3)
+        row.update(errors_px=[math.nan] * scene.n_frames, flags=["error"] * scene.n_frames, metrics={})
+        return row
+    row["track_s"] = time.perf_counter() - t0
+    truth = scene.truth[["frame", "x_px", "y_px"]]
+    got = truth[["frame"]].merge(data[["frame", "x_px", "y_px", "flag"]], on="frame", how="left")
+    err = np.hypot(got["x_px"].to_numpy(float) - truth["x_px"], got["y_px"].to_numpy(float) - truth["y_px"])
+    row["errors_px"] = [float(e) for e in err]
+    row["flags"] = [str(f) if isinstance(f, str) else "missing" for f in got["flag"]]
+    row["metrics"] = metric_checks(scene, measured)
+    return row
+
+
+def _scene_summary(row: dict, bl_px: float) -> dict:
+    err = np.asarray(row["errors_px"], float)
+    flags = np.asarray(row["flags"])
+    fin = np.isfinite(err)
+    wrong_ok = int(np.sum(fin & (err > 0.5 * bl_px) & (flags == "ok")))
+    mets = row["metrics"]
+    return {
+        "median_px": float(np.median(err[fin])) if fin.any() else math.nan,
+        "p95_px": float(np.percentile(err[fin], 95)) if fin.any() else math.nan,
+        "frames": int(len(err)),
+        "frames_without_position": int(np.sum(~fin)),
+        "frames_ok": int(np.sum(flags == "ok")),
+        "wrong_lock_ok_frames": wrong_ok,
+        "metrics_ok": int(sum(m["ok"] for m in mets.values())),
+        "metrics_checked": int(len(mets)),
+        "meets_position_targets": bool(fin.all() and np.median(err) <= 0.5 and np.percentile(err, 95) <= 1.5),
+    }
+
+
+def _fmt(x: float, nd: int = 2) -> str:
+    return "—" if not np.isfinite(x) else f"{x:.{nd}f}"
+
+
+def tables(rows: list[dict]) -> tuple[dict, str]:
+    """Per-nuisance binned tables (JSON-able dict and markdown)."""
+    out: dict[str, list[dict]] = {}
+    md = []
+    for name, bins in BINS.items():
+        lines = [
+            f"### {name}",
+            "",
+            "| bin | scenes | median px | p95 px | worst scene (median px) | wrong-lock ok frames "
+            "| frames without position | metrics within tol. |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        out[name] = []
+        for label, pred in bins:
+            sel = [r for r in rows if pred(r)]
+            if not sel:
+                continue
+            err = np.concatenate([np.asarray(r["errors_px"], float) for r in sel])
+            fin = err[np.isfinite(err)]
+            worst = max(
+                sel, key=lambda r: math.inf if not np.isfinite(r["s"]["median_px"]) else r["s"]["median_px"]
+            )
+            rec = {
+                "bin": label,
+                "scenes": len(sel),
+                "median_px": float(np.median(fin)) if len(fin) else math.nan,
+                "p95_px": float(np.percentile(fin, 95)) if len(fin) else math.nan,
+                "worst_seed": worst["seed"],
+                "worst_view": worst["view"],
+                "worst_median_px": worst["s"]["median_px"],
+                "wrong_lock_ok_frames": sum(r["s"]["wrong_lock_ok_frames"] for r in sel),
+                "frames": int(len(err)),
+                "frames_without_position": int(np.sum(~np.isfinite(err))),
+                "metrics_ok": sum(r["s"]["metrics_ok"] for r in sel),
+                "metrics_checked": sum(r["s"]["metrics_checked"] for r in sel),
+            }
+            out[name].append(rec)
+            lines.append(
+                f"| {label} | {rec['scenes']} | {_fmt(rec['median_px'])} | {_fmt(rec['p95_px'])} "
+                f"| {rec['worst_seed']} {rec['worst_view']} ({_fmt(rec['worst_median_px'])}) "
+                f"| {rec['wrong_lock_ok_frames']} / {rec['frames']} "
+                f"| {rec['frames_without_position']} | {rec['metrics_ok']} / {rec['metrics_checked']} |"
+            )
+        md.append("\n".join(lines))
+    return out, "\n\n".join(md)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=60, help="scenes (side and top alternating)")
+    ap.add_argument("--seed", type=int, default=1000, help="first seed")
+    ap.add_argument("--frames", type=int, default=120, help="frames per scene")
+    ap.add_argument("--max-size", default="960x540", help="largest frame, WxH")
+    ap.add_argument("--out", type=Path, default=Path("track_scorecard"), help="folder for scorecard.md/.json")
+    ap.add_argument("--keep", action="store_true", help="keep the rendered videos and truth files in --out")
+    args = ap.parse_args(argv)
+    w, h = (int(v) for v in args.max_size.lower().split("x"))
+    robot = load_robot()
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    t_start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.out / "scenes" if args.keep else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        for i in range(args.n):
+            seed = args.seed + i
+            scene = random_scene(seed, VIEWS[i % 2], args.frames, max_size=(w, h), robot=robot)
+            row = score_scene(scene, robot, folder)
+            row["s"] = _scene_summary(row, robot.body.length_mm * scene.px_per_mm)
+            rows.append(row)
+            s = row["s"]
+            print(
+                f"[{i + 1}/{args.n}] seed {seed} {scene.view} {scene.motion}: "
+                f"median {_fmt(s['median_px'])} px, "
+                f"p95 {_fmt(s['p95_px'])}, wrong-lock ok {s['wrong_lock_ok_frames']}, "
+                f"metrics {s['metrics_ok']}/{s['metrics_checked']}"
+                + (f", ERROR {row['error']}" if "error" in row else ""),
+                file=sys.stderr,
+            )
+    per_bin, md_tables = tables(rows)
+    med = np.array([r["s"]["median_px"] for r in rows])
+    worst = rows[int(np.nanargmax(np.where(np.isfinite(med), med, np.inf)))]
+    summary = {
+        "scenes": len(rows),
+        "frames_per_scene": args.frames,
+        "first_seed": args.seed,
+        "scenes_meeting_position_targets": sum(r["s"]["meets_position_targets"] for r in rows),
+        "scenes_with_tracker_error": sum("error" in r for r in rows),
+        "worst_scene": {"seed": worst["seed"], "view": worst["view"], "median_px": worst["s"]["median_px"]},
+        "median_of_scene_medians_px": float(np.nanmedian(med)) if np.isfinite(med).any() else math.nan,
+        "wrong_lock_ok_frames": sum(r["s"]["wrong_lock_ok_frames"] for r in rows),
+        "frames": sum(r["s"]["frames"] for r in rows),
+        "metrics_ok": sum(r["s"]["metrics_ok"] for r in rows),
+        "metrics_checked": sum(r["s"]["metrics_checked"] for r in rows),
+        "wall_s": time.perf_counter() - t_start,
+    }
+    scenes_md = [
+        "| seed | view | motion | px/mm | fps | median px | p95 px | no position "
+        "| wrong-lock ok | metrics | note |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        s = r["s"]
+        scenes_md.append(
+            f"| {r['seed']} | {r['view']} | {r['motion']} | {r['px_per_mm']:.2f} | {r['fps']:g} "
+            f"| {_fmt(s['median_px'])} | {_fmt(s['p95_px'])} | {s['frames_without_position']} "
+            f"| {s['wrong_lock_ok_frames']} | {s['metrics_ok']}/{s['metrics_checked']} "
+            f"| {r.get('error', '')} |"
+        )
+    md = "\n".join(
+        [
+            "# Tracking scorecard",
+            "",
+            f"{summary['scenes']} seeded scenes (seeds {args.seed}–{args.seed + args.n - 1}, "
+            f"{args.frames} frames, at most {w}×{h}); targets: every scene median ≤ 0.5 px and p95 ≤ 1.5 px, "
+            "worst median ≤ 1 px, no wrong-lock frame flagged ok (> 0.5 BL off).",
+            "",
+            "- scenes meeting the position targets: "
+            f"{summary['scenes_meeting_position_targets']} / {len(rows)}",
+            f"- worst scene: seed {worst['seed']} ({worst['view']}), "
+            f"median {_fmt(worst['s']['median_px'])} px",
+            f"- median of the scene medians: {_fmt(summary['median_of_scene_medians_px'])} px",
+            f"- wrong-lock frames flagged ok: {summary['wrong_lock_ok_frames']} / {summary['frames']}",
+            f"- metrics within the #5 tolerances: {summary['metrics_ok']} / {summary['metrics_checked']}",
+            f"- tracker errors (exceptions): {summary['scenes_with_tracker_error']}",
+            "",
+            "## Per nuisance",
+            "",
+            md_tables,
+            "",
+            "## Per scene",
+            "",
+            "\n".join(scenes_md),
+            "",
+        ]
+    )
+    with atomic_path(args.out / "scorecard.md") as tmp:
+        Path(tmp).write_text(md)
+    for r in rows:
+        r.pop("trace", None)
+    write_json(args.out / "scorecard.json", {"summary": summary, "per_nuisance": per_bin, "scenes": rows})
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
