@@ -77,7 +77,17 @@ from trackkit.vision.quality import (
     shape_scores,
     waterline_spans_frame,
 )
-from trackkit.vision.segment import BLUR_KSIZE, BLUR_PX, Blob, Candidates, candidates, disc, measure
+from trackkit.vision.segment import (
+    BLUR_KSIZE,
+    BLUR_PX,
+    Blob,
+    Candidates,
+    _grey_median,
+    candidates,
+    disc,
+    fast_median,
+    measure,
+)
 from trackkit.vision.sequence import open_source
 from trackkit.vision.silhouette import silhouette_moments
 
@@ -426,6 +436,7 @@ class _Detector:
         self.base_threshold = 12.0
         self.kernel = disc(max(2, int(round(open_px / factor)))) if open_px >= 2 else None
         self.shape = B.shape
+        self._bs_median = fast_median(self.Bs.ravel()[::7])
 
     def _small(self, gray: np.ndarray) -> np.ndarray:
         x0, y0, x1, y1 = self.roi
@@ -436,8 +447,18 @@ class _Detector:
             else g
         )
 
+    def gain(self, small: np.ndarray) -> float:
+        """This frame's brightness over the background's (lighting flicker), from every 7th pixel.
+
+        The median of the frame over the median of the background, clamped to 0.5–2: the
+        target covers a small part of the frame and does not move the median.
+        """
+        mb = self._bs_median
+        g = _grey_median(small.ravel()[::7]) / mb if mb > 1 else 1.0
+        return min(max(g, 0.5), 2.0)
+
     def _diff(self, small: np.ndarray) -> np.ndarray:
-        d = self.Bs - small.astype(np.float32)
+        d = cv2.addWeighted(self.Bs, self.gain(small), small, -1.0, 0.0, dtype=cv2.CV_32F)
         if self.polarity == "either":
             d = np.abs(d)
         return cv2.GaussianBlur(d if self.polarity in ("dark", "either") else -d, BLUR_KSIZE, BLUR_PX)
@@ -685,8 +706,12 @@ def _whole_video_frames(path: str | Path, fps: float | None, n: int) -> list[np.
 def _auto_polarity(frames: list[np.ndarray], B: np.ndarray, roi) -> str:
     x0, y0, x1, y1 = roi
     dark = bright = 0.0
+    Bs = B[y0:y1:4, x0:x1:4]  # every 4th pixel suffices
+    mb = fast_median(Bs.ravel())
     for g in frames[:: max(1, len(frames) // 5)][:5]:
-        d = g[y0:y1:4, x0:x1:4].astype(np.float32) - B[y0:y1:4, x0:x1:4]  # every 4th pixel suffices
+        gs = g[y0:y1:4, x0:x1:4].astype(np.float32)
+        gain = fast_median(gs.ravel()) / mb if mb > 1 else 1.0  # lighting flicker
+        d = gs - gain * Bs
         dark += float(np.percentile(-d, 99.9))
         bright += float(np.percentile(d, 99.9))
     return "dark" if dark >= bright else "bright"
