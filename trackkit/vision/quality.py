@@ -40,7 +40,7 @@ POOR_FIT = 0.5
 SIGMA_ROBOT = (0.30, 0.30, 0.30)
 #: The same against the track's own medians (``--target blob``): the size must hold, the
 #: elongation may change (a fish bends into a C).
-SIGMA_BLOB = (0.5, 1.2, 1.2)
+SIGMA_BLOB = (0.5, 2.0, 2.0)
 #: A position this many body lengths away from its neighbours' running median is a jump.
 JUMP_BL = 0.35
 #: The fastest plausible robot, body lengths per second (the lab's robot peaks near 25 BL/s).
