@@ -1090,6 +1090,8 @@ def _finish(
     kin_cols = _segment_kinematics(data, seg, opt, bl_units)
     for c, v in kin_cols.items():
         data[c] = v
+    if nofit:  # what was found is not the target: no position (nor its derivatives) is reported
+        data.loc[:, [c for c in data.columns if c not in ("frame", "t_s")]] = np.nan
     data["area_px"] = df["area"].to_numpy(float)
     data["score"] = fit_score
     data["flag"] = flag
@@ -1132,10 +1134,15 @@ def _finish(
     }
     meta["extra"] = {"tracking": info, "smoother": opt.smoother.info(src.fps)}
     trial_units = make_trial(data, origin=str(path), **meta)
-    metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known)
     if nofit:
-        for key in [k for k in metrics if k != "definitions"]:
-            metrics[key] = math.nan
+        from trackkit.analysis import leap, swim
+
+        keys = leap.KEYS if opt.view == "side" else swim.KEYS
+        metrics = {k: math.nan for k in keys if not (opt.target == "blob" and k == "pitch_at_exit_deg")}
+        metrics["definitions"] = {"null": "no frame fits the target (see the warnings)"}
+    else:
+        metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known)
+    if nofit:
         warnings.append(
             f"no frame fits the target (median fit score {float(np.nanmedian(fit_score)):.2f}): "
             "every frame lost, metrics null"
