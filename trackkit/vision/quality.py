@@ -14,9 +14,10 @@ Per frame (:func:`shape_scores`, :func:`jump_outliers`):
 * **Jump**: a position further than :data:`JUMP_BL` body lengths from the running
   median of its neighbours (a one-frame capture by clutter).
 
-A frame is ``ok`` only where its score is at least :data:`SCORE_MIN` and it is
-not a jump; other detections are dropped (they become ``interpolated`` when
-short, else ``lost``).
+A frame is ``ok`` only where its score is at least :data:`SCORE_MIN`, it is
+not a jump and it lies in a run of at least :data:`MIN_RUN` such frames
+(:func:`short_runs`, bridging gaps of up to 2 frames); other detections are
+dropped (they become ``interpolated`` when short, else ``lost``).
 
 Per run (:func:`run_warnings`): implausible speed, a growing or shrinking area, a
 poor silhouette fit, a water line found where there is none, a fitted flight g far
@@ -41,6 +42,8 @@ SIGMA_ROBOT = (0.30, 0.30, 0.30)
 #: The same against the track's own medians (``--target blob``): the size must hold, the
 #: elongation may change (a fish bends into a C).
 SIGMA_BLOB = (0.5, 2.0, 2.0)
+#: Fitting frames in a run shorter than this (consecutive frames) are not trusted.
+MIN_RUN = 5
 #: A position this many body lengths away from its neighbours' running median is a jump.
 JUMP_BL = 0.35
 #: The fastest plausible robot, body lengths per second (the lab's robot peaks near 25 BL/s).
@@ -149,6 +152,32 @@ def jump_outliers(k: np.ndarray, x: np.ndarray, y: np.ndarray, body_px: float) -
         if i <= n - 3:
             misses.append(miss(i + 1, i + 2, i))
         out[i] = bool(misses) and min(misses) > lim
+    return out
+
+
+def short_runs(mask: np.ndarray, min_len: int = MIN_RUN, bridge: int = 2) -> np.ndarray:
+    """Frames of ``mask`` in runs of fewer than ``min_len`` True frames.
+
+    A run may bridge gaps of up to ``bridge`` False frames. A few frames that
+    happen to fit among many that do not are not a track.
+
+    Examples
+    --------
+    >>> m = np.array([1, 1, 0, 0, 0, 1, 1, 0, 1, 1, 1, 0, 0, 0, 1], bool)
+    >>> short_runs(m, 4).astype(int).tolist()
+    [1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1]
+    """
+    m = np.asarray(mask, bool)
+    joined = m.copy()
+    idx = np.flatnonzero(m)
+    for a, b in zip(idx[:-1], idx[1:], strict=True):
+        if 1 < b - a <= bridge + 1:
+            joined[a:b] = True
+    out = np.zeros_like(m)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], joined.astype(np.int8), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if m[a:b].sum() < min_len:
+            out[a:b] = m[a:b]
     return out
 
 

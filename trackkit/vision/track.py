@@ -75,6 +75,7 @@ from trackkit.vision.quality import (
     principal_moments,
     run_warnings,
     shape_scores,
+    short_runs,
     waterline_spans_frame,
 )
 from trackkit.vision.segment import (
@@ -995,6 +996,7 @@ def _finish(
     fi = np.flatnonzero(fits)
     jumps = jump_outliers(frames[fi], df["cx"].to_numpy(float)[fi], df["cy"].to_numpy(float)[fi], body_px)
     fits[fi[jumps]] = False
+    fits[short_runs(fits)] = False
     n_rejected = int((found & ~fits).sum())
     nofit = bool(fits.sum() < 2)  # nothing fits: measured as found, but every frame lost, metrics null
     if not nofit:
