@@ -51,7 +51,7 @@ import math
 import statistics
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import cv2
 import numpy as np
@@ -321,6 +321,21 @@ def _percentile_linear(values: list[float], q: float) -> float:
 
 
 # ----------------------------------------------------------------------------- tracking
+class Candidate(NamedTuple):
+    """One connected region of a frame's foreground (full-resolution pixels).
+
+    ``label`` is its label in the window segmentation it came from (-1: found at
+    reduced resolution, measured again at full resolution).
+    """
+
+    x_px: float
+    y_px: float
+    area_px: float
+    bbox: tuple[int, int, int, int]
+    length_px: float
+    label: int = -1
+
+
 class _Tracklet:
     """Consecutive detections of one object (frame indices and measured blobs)."""
 
@@ -330,11 +345,11 @@ class _Tracklet:
         self.det_areas: list[float] = []
         self.det_lengths: list[float] = []
 
-    def add(self, k: int, blob: Blob, cand: tuple) -> None:
+    def add(self, k: int, blob: Blob, cand: Candidate) -> None:
         self.hits.append(k)
         self.blobs.append(blob)
-        self.det_areas.append(cand[2])
-        self.det_lengths.append(cand[4])
+        self.det_areas.append(cand.area_px)
+        self.det_lengths.append(cand.length_px)
 
     def pop(self) -> None:
         """Forget the last hit."""
@@ -485,8 +500,8 @@ class _Detector:
             c = _percentile_linear([b.contrast for b in best.blobs[-60:]], 10.0)
             self.threshold = max(self.base_threshold, 0.3 * c)
 
-    def detect(self, gray: np.ndarray, keep: int = 12) -> list[tuple[float, float, float, tuple]]:
-        """Candidates ``(x_px, y_px, area_px, bbox_full)`` in full-resolution pixels, largest first."""
+    def detect(self, gray: np.ndarray, keep: int = 12) -> list[Candidate]:
+        """Candidates (at reduced resolution, in full-resolution pixels), largest first."""
         small = self._small(gray)
         M = (self._diff(small) > self.threshold).astype(np.uint8)
         if self.kernel is not None:
@@ -504,7 +519,7 @@ class _Detector:
             bbox = (x0 + bx * f, y0 + by * f, x0 + (bx + bw) * f, y0 + (by + bh) * f)
             length = float(max(bw, bh)) * f
             out.append(
-                (
+                Candidate(
                     (cents[lab, 0] + 0.5) * f - 0.5 + x0,
                     (cents[lab, 1] + 0.5) * f - 0.5 + y0,
                     area,
@@ -526,8 +541,8 @@ class _Detector:
             noise=self.noise,
         )
 
-    def detect_window(self, gray: np.ndarray, win) -> tuple[Candidates, list]:
-        """Full-resolution candidates in a window (same tuples as :meth:`detect`)."""
+    def detect_window(self, gray: np.ndarray, win) -> tuple[Candidates, list[Candidate]]:
+        """Full-resolution candidates in a window, with their labels in the window's segmentation."""
         seg = self._segment(gray, win)
         out = []
         for lab in range(1, len(seg.stats)):
@@ -536,7 +551,7 @@ class _Detector:
                 continue
             bbox = (win[0] + bx, win[1] + by, win[0] + bx + bw, win[1] + by + bh)
             out.append(
-                (
+                Candidate(
                     seg.centroids[lab, 0] + win[0],
                     seg.centroids[lab, 1] + win[1],
                     float(area),
@@ -548,7 +563,7 @@ class _Detector:
         return seg, out
 
     def measure(
-        self, gray: np.ndarray, cand, wl, *, band_hint: float, seg: Candidates | None = None
+        self, gray: np.ndarray, cand: Candidate, wl, *, band_hint: float, seg: Candidates | None = None
     ) -> Blob | None:
         """Full-resolution soft-edged moments of the candidate's region."""
         band = int(min(8, 2 + math.ceil(0.5 * band_hint)))
@@ -556,7 +571,7 @@ class _Detector:
         if seg is not None:
             return measure(
                 seg,
-                cand[5],
+                cand.label,
                 self.B,
                 gray,
                 polarity=self.polarity,
@@ -565,7 +580,7 @@ class _Detector:
                 image_shape=(H, W),
             )
         pad = band + self.open_px + 2 * self.f + 4
-        bx0, by0, bx1, by1 = cand[3]
+        bx0, by0, bx1, by1 = cand.bbox
         rx0, ry0, rx1, ry1 = self.roi
         win = (
             int(max(rx0, bx0 - pad)),
@@ -581,7 +596,7 @@ class _Detector:
             return None
         # the full-resolution pieces of the candidate region (the meniscus line or a thin gap
         # can split at full resolution what is one region at reduced resolution)
-        bx0, by0, bx1, by1 = (v - o for v, o in zip(cand[3], (win[0], win[1], win[0], win[1]), strict=True))
+        bx0, by0, bx1, by1 = (v - o for v, o in zip(cand.bbox, (win[0], win[1], win[0], win[1]), strict=True))
         cxs, cys = cand_full.centroids[1:, 0], cand_full.centroids[1:, 1]
         inside = (cxs >= bx0) & (cxs < bx1) & (cys >= by0) & (cys < by1) & (cand_full.stats[1:, 4] >= 6)
         if not inside.any():
@@ -672,8 +687,9 @@ def _seeded(tracks: list[_Tracklet], init: tuple[float, float, int | None], star
     --------
     >>> from trackkit.vision.segment import Blob
     >>> a, b = _Tracklet(), _Tracklet()
-    >>> a.add(0, Blob(10.0, 10.0, 50.0, (1, 0, 1), 0.0, 0.0, 8.0, 40.0, False), (0, 0, 50.0, (), 8.0))
-    >>> b.add(0, Blob(90.0, 10.0, 50.0, (1, 0, 1), 0.0, 0.0, 8.0, 40.0, False), (0, 0, 50.0, (), 8.0))
+    >>> c = Candidate(0.0, 0.0, 50.0, (0, 0, 8, 8), 8.0)
+    >>> a.add(0, Blob(10.0, 10.0, 50.0, (1, 0, 1), 0.0, 0.0, 8.0, 40.0, False), c)
+    >>> b.add(0, Blob(90.0, 10.0, 50.0, (1, 0, 1), 0.0, 0.0, 8.0, 40.0, False), c)
     >>> _seeded([a, b], (88.0, 12.0, None), 0) is b
     True
     """
@@ -806,11 +822,11 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
             area, size = tr.area(), tr.det_length()
             last = tr.blobs[-1]
             for ci, c in enumerate(cands):
-                ratio = c[2] / area
-                if not (0.5 <= ratio <= 2.0) or not (1 / 3 <= c[4] / size <= 3.0):
+                ratio = c.area_px / area
+                if not (0.5 <= ratio <= 2.0) or not (1 / 3 <= c.length_px / size <= 3.0):
                     continue
-                dist = math.hypot(c[0] - px, c[1] - py)
-                if dist <= gate and math.hypot(c[0] - last.x_px, c[1] - last.y_px) <= step_gate:
+                dist = math.hypot(c.x_px - px, c.y_px - py)
+                if dist <= gate and math.hypot(c.x_px - last.x_px, c.y_px - last.y_px) <= step_gate:
                     pairs.append((dist / gate + abs(math.log(ratio)), ti, ci))
         used_t, used_c = set(), set()
         for _, ti, ci in sorted(pairs):
@@ -872,15 +888,16 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
             pool = [t for t in alive if t is not leader]
             if leader.hits[-1] == k:  # its region is taken
                 lb = leader.blobs[-1]
-                cands = [c for c in cands if math.hypot(c[0] - lb.x_px, c[1] - lb.y_px) > 0.6 * lb.length_px]
+                near = 0.6 * lb.length_px
+                cands = [c for c in cands if math.hypot(c.x_px - lb.x_px, c.y_px - lb.y_px) > near]
         used = associate(k, gray, cands, pool)
         # new tracklets: not specks (2 % of the largest region), and once a target is confirmed,
         # only regions of a comparable size (half its area)
-        floor = 0.02 * max((c[2] for c in cands), default=0.0)
+        floor = 0.02 * max((c.area_px for c in cands), default=0.0)
         if leader is not None and len(leader.hits) >= 10:
             floor = max(floor, 0.5 * leader.area())
         for ci, c in enumerate(cands):
-            if ci in used or c[2] < floor:
+            if ci in used or c.area_px < floor:
                 continue
             blob = det.measure(gray, c, wl, band_hint=0.0)
             if blob is not None:
