@@ -1160,7 +1160,12 @@ def _finish(
         metrics = {k: math.nan for k in keys if not (opt.target == "blob" and k == "pitch_at_exit_deg")}
         metrics["definitions"] = {"null": "no frame fits the target (see the warnings)"}
     else:
-        metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known)
+        outline = None
+        if opt.target == "robot" and opt.view == "side" and mm_known:  # flight g over fully airborne samples
+            from trackkit.geometry import hull_outline_mm
+
+            outline = hull_outline_mm(robot.hull.side)
+        metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known, outline)
     if nofit:
         warnings.append(
             f"no frame fits the target (median fit score {float(np.nanmedian(fit_score)):.2f}): "
@@ -1212,13 +1217,19 @@ def _segment_kinematics(data: pd.DataFrame, seg: np.ndarray, opt: TrackOptions, 
     return cols
 
 
-def _metrics(trial: Trial, seg: np.ndarray, opt: TrackOptions, bl: float, wl, mm_known: bool) -> dict:
+def _metrics(
+    trial: Trial, seg: np.ndarray, opt: TrackOptions, bl: float, wl, mm_known: bool, outline_mm=None
+) -> dict:
     ids, counts = np.unique(seg[seg >= 0], return_counts=True)
     longest = ids[int(np.argmax(counts))]
     part = make_trial(trial.data[seg == longest].reset_index(drop=True), meta=trial.meta)
     if opt.view == "side":
         m = side_metrics(
-            part, body_length_mm=bl, waterline_z_mm=0.0 if wl is not None else None, smoother=opt.smoother
+            part,
+            body_length_mm=bl,
+            waterline_z_mm=0.0 if wl is not None else None,
+            smoother=opt.smoother,
+            outline_mm=outline_mm,
         )
         if not mm_known:
             m["exit_speed_m_s"] = m["flight_g_m_s2"] = math.nan
