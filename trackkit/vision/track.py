@@ -1128,7 +1128,7 @@ def _finish(
         "view": opt.view,
         "target": opt.target,
         "frames": int(len(df)),
-        "frames_tracked": int(found.sum()),
+        "frames_tracked": 0 if nofit else int(found.sum()),  # detections that passed the self-check
         "frames_interpolated": n_interp,
         "frames_lost": n_lost,
         "segments": int(seg_id + 1),
