@@ -99,7 +99,11 @@ SCAN_EVERY = 10
 TARGETS = ("robot", "blob")
 POLARITIES = ("dark", "bright", "either", "auto")
 #: Attachments thinner than this fraction of the body's width in the view are cut off (opening).
-OPEN_FRACTION = 0.2
+#: The side outline is 50 mm tall, the top one 15 mm wide: 7 mm and 3 mm, at or above the
+#: thickest tether (3 mm); larger discs eat the hull's tapered ends and cost accuracy (on the
+#: 1280×720 benchmark at 1.85 px/mm: p95 0.60 px with 13 px, 2.85 px with 18 px; a 2 mm
+#: tether to the border at 1.4 px/mm: median 0.77 px with 10 px, 2.1 px with 7 px).
+OPEN_FRACTION = {"side": 0.14, "top": 0.2}
 
 
 @dataclass(frozen=True)
@@ -179,12 +183,12 @@ def open_px_for(robot: Robot | None, view: str, px_per_mm: float | None, target:
     --------
     >>> from trackkit.config import load_robot
     >>> open_px_for(load_robot(), "side", 1.4, "robot"), open_px_for(None, "side", None, "blob")
-    (14, 3)
+    (10, 3)
     """
     if not (px_per_mm and target == "robot" and robot is not None):
         return 3
     width_mm = (robot.hull.side if view == "side" else robot.hull.top).max_width_mm
-    return max(3, int(round(OPEN_FRACTION * width_mm * px_per_mm)))
+    return max(3, int(round(OPEN_FRACTION[view] * width_mm * px_per_mm)))
 
 
 def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
