@@ -6,12 +6,15 @@ temporary folder, then alternates ``repeats`` runs of
 * decode only: ``cv2.VideoCapture.read()`` over every frame, nothing else;
 * ``trackkit.vision.track.track_video`` on the same file (decoding in its decoder
   process, tracking in the caller's),
+* a fresh ``trackkit track`` process on the same file (what a CLI user pays:
+  interpreter start, imports, silhouette calibration, tracking, writing nothing),
 
 after one untimed warm-up of each, and prints the median frame rates and their
-ratio (the target is >= 0.8 on 2 cores). The default clip is 1200 frames (5 s at
-240 fps, a typical high-speed take): tracking has a fixed start-up of ~0.15 s
-(decoder process, background median, silhouette calibration) that a very short
-clip does not amortise — ``--frames 300`` shows it.
+ratios to decode-only (the issue's target is >= 0.8 for the fresh process, on 2
+cores). The default clip is 1200 frames (5 s at 240 fps, a typical high-speed
+take): tracking has a fixed start-up (decoder process, background median,
+silhouette calibration; plus interpreter start and imports for the fresh
+process) that a short clip does not amortise: ``--frames 300`` shows it.
 
 Run: ``python benchmarks/bench_track.py [--frames N] [--repeats R]``.
 """
@@ -65,6 +68,19 @@ def tracking(path: Path) -> tuple[int, float, object]:
     return len(res.trial.data), time.perf_counter() - start, res
 
 
+def cli_process(path: Path) -> float:
+    """Seconds of a fresh ``trackkit track`` process (the repository's ``cli.py``) on ``path``."""
+    import os
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    cmd = [sys.executable, str(root / "cli.py"), "track", str(path), "--view", "side", "--px-per-mm", "1.85"]
+    start = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=1200)
@@ -75,19 +91,24 @@ def main() -> None:
         t0 = time.perf_counter()
         gt = make_video(video, args.frames)
         print(f"rendered {len(gt)} frames 1280x720 in {time.perf_counter() - t0:.1f} s")
-        dec, trk = [], []
+        dec, trk, cli = [], [], []
         decode_only(video)
         res = tracking(video)[2]
+        cli_process(video)
         for _ in range(args.repeats):
             n, dt = decode_only(video)
             dec.append(n / dt)
             m, dt, res = tracking(video)
             trk.append(m / dt)
+            cli.append(n / cli_process(video))
         err = np.hypot(res.trial.data["x_px"] - gt["x_px"], res.trial.data["y_px"] - gt["y_px"])
         d_med, t_med = statistics.median(dec), statistics.median(trk)
         print(f"decode only : median {d_med:7.1f} fps  (runs: {', '.join(f'{v:.0f}' for v in dec)})")
         print(f"tracking    : median {t_med:7.1f} fps  (runs: {', '.join(f'{v:.0f}' for v in trk)})")
-        print(f"ratio tracking / decode-only = {t_med / d_med:.2f}  (target >= 0.80)")
+        c_med = statistics.median(cli)
+        print(f"fresh CLI   : median {c_med:7.1f} fps  (runs: {', '.join(f'{v:.0f}' for v in cli)})")
+        print(f"ratio tracking / decode-only = {t_med / d_med:.2f}")
+        print(f"ratio fresh trackkit track process / decode-only = {c_med / d_med:.2f}  (target >= 0.80)")
         print(
             f"reference-point error on this video: median {np.nanmedian(err):.3f} px, "
             f"95th percentile {np.nanpercentile(err, 95):.3f} px"
