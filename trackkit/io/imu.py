@@ -51,18 +51,19 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from trackkit.config import PACKAGE_DIR, Robot, load_robot, nose_up_rate_axis
+from trackkit.bundled import bundled_path
+from trackkit.config import Robot, load_robot, nose_up_rate_axis
+from trackkit.constants import G_M_S2
 from trackkit.errors import InputError
 from trackkit.schema import build, read_toml
 from trackkit.trial import check_time
 
 #: Where the bundled profiles live (``<name>.toml``).
-PROFILE_DIR = PACKAGE_DIR / "data" / "imu"
+PROFILE_DIR = bundled_path("data", "imu")
 #: The IMU channels every generic file must map.
 CHANNELS = ("t", "ax", "ay", "az", "gx", "gy", "gz")
 #: Optional truth channels: a quaternion (scalar first) or an angle.
 REFERENCE_CHANNELS = ("qw", "qx", "qy", "qz", "ref_deg")
-G_M_S2 = 9.80665
 _GROUP = {"t": "t", **{c: "accel" for c in ("ax", "ay", "az")}, **{c: "gyro" for c in ("gx", "gy", "gz")}}
 _DEFAULT_UNITS = {"t": "s", "accel": "g", "gyro": "deg/s", "ref_deg": "deg"}
 
