@@ -66,3 +66,10 @@ def test_empty_truncated_and_non_video_files_are_one_line(tmp_path, content):
         path.write_bytes(content)
     line = _one_line_error(_track(str(path)))
     assert str(path) in line
+
+
+def test_an_oversized_smoothing_window_is_refused_not_clamped():
+    side = REPO / "datasets" / "video" / "side_leap.mp4"  # 149 frames
+    result = CliRunner().invoke(build_app(), ["track", str(side), "--view", "side", "--smooth", "1001"])
+    line = _one_line_error(result)
+    assert "at most 149 samples" in line and "1001" in line

@@ -1235,6 +1235,11 @@ def _metrics(
 ) -> dict:
     ids, counts = np.unique(seg[seg >= 0], return_counts=True)
     longest = ids[int(np.argmax(counts))]
+    if opt.smoother != Smoother() and opt.smoother.window > counts.max():  # a chosen window is never clamped
+        raise InputError(
+            f"smoothing window: expected at most {int(counts.max())} samples (the longest track segment), "
+            f"found {opt.smoother.window} (a longer window would be cut down to the segment: one polynomial)"
+        )
     part = make_trial(trial.data[seg == longest].reset_index(drop=True), meta=trial.meta)
     if opt.view == "side":
         m = side_metrics(
