@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -386,3 +387,66 @@ def test_top_view_tracks_compare_swim_metrics_and_heading():
     )  # 360 unwrapped
     assert res.metrics["max_turn_rate_deg_s"]["pct"] == pytest.approx(10.0, abs=0.5)
     assert res.rmse["z_of_x_mm"] is None
+
+
+@pytest.fixture(scope="module")
+def sim_runs(tmp_path_factory):
+    """Simulated trials (track + the robot's own log, one clock) for the sync tests."""
+    import sim2d
+    from trackkit.config import load_protocol, load_robot
+
+    out = tmp_path_factory.mktemp("sync")
+    for name, case in (("leap", None), ("pitch_up", "up60"), ("water_exit", None)):
+        protocol = load_protocol(name) if case is None else load_protocol(name).with_case(case)
+        sim2d.write_outputs(sim2d.simulate(protocol, load_robot(), seed=3), out / name)
+    return out
+
+
+def _camera(track_csv: Path, out: Path, shift_s: float = 0.4) -> Path:
+    """The track on a camera clock that starts ``shift_s`` into the run."""
+    from trackkit.trial import read_trial
+
+    truth = read_trial(track_csv)
+    keep = truth.t_s >= shift_s
+    video = pd.DataFrame({"t_s": truth.t_s[keep] - shift_s, "pitch_deg": truth.column("pitch_deg")[keep]})
+    video["x_mm"], video["z_mm"] = truth.column("x_mm")[keep], truth.column("z_mm")[keep]
+    path = out / f"{track_csv.parent.name}_video.csv"
+    write_trial(make_trial(video, view="side", source="video"), path)
+    return path
+
+
+def _shuffled(log_csv: Path, out: Path, seed: int) -> Path:
+    lines = log_csv.read_text().splitlines()
+    body = lines[1:]
+    blocks = np.array_split(np.arange(len(body)), 12)
+    order = np.random.default_rng(seed).permutation(12)
+    est = [body[i].split(",")[11] for b in (blocks[j] for j in order) for i in b]
+    rows = [",".join([*r.split(",")[:11], e, *r.split(",")[12:]]) for r, e in zip(body, est, strict=True)]
+    path = out / f"shuffled{seed}_{log_csv.parent.name}.csv"
+    path.write_text("\n".join([lines[0], *rows]) + "\n")
+    return path
+
+
+def test_clock_sync_accepts_one_trial_and_refuses_unrelated_shuffled_and_other_runs(sim_runs, tmp_path):
+    shifts = {"leap": 0.4, "pitch_up": 0.4, "water_exit": 0.1}  # the exit's gyro saturates at ~0.5 s
+    same = {name: (_camera(sim_runs / name / "track.csv", tmp_path, shift), sim_runs / name / "telemetry.csv")
+            for name, shift in shifts.items()}  # fmt: skip
+    for name, (video, log) in same.items():
+        side = load_side(f"{video}+{log}")
+        assert side.clock_sync["telemetry_offset_s"] == pytest.approx(shifts[name], abs=0.02)
+        assert side.clock_sync["rms_deg"] <= side.clock_sync["rms_limit_deg"]
+    leap_video, pu_video = same["leap"][0], same["pitch_up"][0]
+    unrelated = [
+        (leap_video, TEL / "sine_A20_f0.33.csv"),  # the issue's case: r = 0.88 passed before
+        (leap_video, TEL / "sine_A10_f0.33.csv"),
+        (leap_video, TEL / "taps_uncontrolled.csv"),
+        (leap_video, sim_runs / "pitch_up" / "telemetry.csv"),
+        (pu_video, TEL / "sine_A20_f0.2.csv"),
+        (pu_video, sim_runs / "leap" / "telemetry.csv"),
+        (pu_video, TEL / "pitchup_60.csv"),  # another run of the same step, made by other hands
+        (leap_video, _shuffled(sim_runs / "leap" / "telemetry.csv", tmp_path, 0)),
+        (pu_video, _shuffled(sim_runs / "pitch_up" / "telemetry.csv", tmp_path, 1)),
+    ]
+    for video, log in unrelated:
+        with pytest.raises(InputError, match="same trial"):
+            load_side(f"{video}+{log}")

@@ -186,27 +186,67 @@ def load_side(spec: str | Path | Trial | Side | list[Any], *, robot: Any = None,
 
 #: The lowest peak correlation accepted when syncing a log to a track.
 MIN_SYNC_CORRELATION = 0.6
+#: Once synced, the tracked pitch and the logged estimate must agree to this RMS (deg) ...
+SYNC_RMS_FLOOR_DEG = 3.0
+#: ... or to this fraction of the tracked pitch's standard deviation, whichever is larger.
+SYNC_RMS_FRACTION = 0.12
+
+
+def _samples_before_gyro_saturation(tel: Trial) -> int:
+    """Samples of a log before its gyro first reaches an int16 rail (after it, the estimate drifts off)."""
+    names = [c for c in ("gx_counts", "gy_counts", "gz_counts") if c in tel.data.columns]
+    if not names:
+        return len(tel.t_s)
+    counts = np.abs(np.column_stack([tel.column(c) for c in names]))
+    hit = np.flatnonzero((counts >= 32767).any(axis=1))
+    return int(hit[0]) if len(hit) else len(tel.t_s)
 
 
 def _sync_telemetry(side: Side) -> None:
+    """Put the log on the track's clock; refuse a pair that is not one trial.
+
+    The offset maximises the correlation of the tracked pitch and the logged
+    estimate (:func:`clock_offset_s`), over the log up to its first gyro
+    saturation (past a saturated gyro the firmware's estimate leaves the true
+    pitch, in the same trial). The pair is accepted only if, at that offset, the
+    correlation is at least :data:`MIN_SYNC_CORRELATION` *and* the two agree in
+    degrees: RMS difference at most ``max(SYNC_RMS_FLOOR_DEG, SYNC_RMS_FRACTION x
+    sd of the tracked pitch)``. A correlation alone accepts unrelated pairs (a leap
+    track and a sine log reached r = 0.88); on the simulated and bundled trials the
+    same-trial pairs agree to 0.03-0.2 sd and unrelated, shuffled or different-run
+    pairs to 0.15-1.3 sd (tests/test_compare.py).
+    """
     tr, tel = side.track, side.telemetry
     if "pitch_deg" not in tr.data.columns or "pitch_est_deg" not in tel.data.columns:
         raise InputError(
             f"{side.label}: expected pitch_deg in the track and pitch_est_deg in the log to sync their "
             "clocks, found them missing (give files that share a clock with --no-sync)"
         )
-    offset, corr = clock_offset_s(tr.t_s, tr.column("pitch_deg"), tel.t_s, tel.column("pitch_est_deg"))
-    if corr < MIN_SYNC_CORRELATION:
+    k = _samples_before_gyro_saturation(tel)
+    if k < 4:
+        raise InputError(f"{side.label}: expected a log whose gyro is not saturated from the start, found it")
+    t_log, est = tel.t_s[:k], tel.column("pitch_est_deg")[:k]
+    pitch = tr.column("pitch_deg")
+    offset, corr = clock_offset_s(tr.t_s, pitch, t_log, est)
+    on_track = np.interp(tr.t_s, t_log - offset, est, left=np.nan, right=np.nan)
+    both = np.isfinite(on_track) & np.isfinite(pitch)
+    rms = float(np.sqrt(np.mean((pitch[both] - on_track[both]) ** 2))) if both.any() else math.inf
+    limit = max(SYNC_RMS_FLOOR_DEG, SYNC_RMS_FRACTION * float(np.std(pitch[both]))) if both.any() else 0.0
+    if corr < MIN_SYNC_CORRELATION or not rms <= limit:
         raise InputError(
             f"{side.label}: expected the tracked pitch and the logged estimate to match at some clock "
-            f"offset, found a best correlation of {corr:.2f} (are they the same trial? --no-sync if they "
-            "share a clock)"
+            f"offset, found a best correlation of {corr:.2f} and an RMS difference of {rms:.1f} deg there "
+            f"(at most {limit:.1f} accepted): are they the same trial? (--no-sync if they share a clock)"
         )
     side.telemetry = _shift(tel, offset)
     side.clock_sync = {
         "telemetry_offset_s": offset,
         "correlation": corr,
-        "method": "max correlation of track pitch_deg and log pitch_est_deg",
+        "rms_deg": rms,
+        "rms_limit_deg": limit,
+        "samples_used": int(both.sum()),
+        "method": "max correlation of track pitch_deg and log pitch_est_deg (log up to its first gyro "
+        "saturation); accepted when they also agree in degrees",
     }
 
 
