@@ -25,6 +25,10 @@ physics step only does table lookups and products.
   (``b`` its width in the top view) and ``x_b`` the base station from the CoM.
   It damps pitch in proportion to speed and gives the weathercock moment that
   opposes the Munk moment.
+* **Drag build-up** (``[hydro.appendages]``): the rudder, hubs, guards and gaps,
+  each with its own ``Cd`` on its own area and a source, add their ``Cd·A`` to the
+  hull's at every angle of attack (:func:`drag_buildup`); the tether is separate
+  (:mod:`sim2d.tether`).
 """
 
 from __future__ import annotations
@@ -72,6 +76,48 @@ def ellipsoid_added_mass(a: float, b: float, c: float) -> tuple[float, float, fl
     return k_x, k_z, k_pitch
 
 
+def drag_buildup(robot: Robot) -> list[dict[str, object]]:
+    """The drag build-up at zero angle of attack: one row per item, ``CdA`` in mm².
+
+    Rows: the CFD hull, each ``[hydro.appendages]`` item, the tether's tangential
+    skin friction when enabled (its wetted surface times ``cf_tangential``), and the
+    total; each with ``area_mm2``, ``cd``, ``cda_mm2``, ``share`` (of the total) and
+    ``source``.
+
+    Examples
+    --------
+    >>> from trackkit.config import load_robot
+    >>> rows = drag_buildup(load_robot())
+    >>> rows[0]["item"], round(rows[0]["cda_mm2"], 1), rows[-1]["item"]
+    ('hull', 102.4, 'total')
+    """
+    hydro = robot.hydro
+    rows: list[dict[str, object]] = [
+        {"item": "hull", "area_mm2": hydro.frontal_area_mm2, "cd": hydro.cd[0],
+         "cda_mm2": hydro.frontal_area_mm2 * hydro.cd[0], "source": "paper: CFD, Fig. 4B (A_f = 5.69 cm^2)"},
+    ]  # fmt: skip
+    for name, item in hydro.appendages.items():
+        rows.append({"item": name, "area_mm2": item.area_mm2, "cd": item.cd,
+                     "cda_mm2": item.area_mm2 * item.cd, "source": item.source})  # fmt: skip
+    tether = robot.tether
+    if tether.enabled:
+        wetted = tether.wetted_perimeter_mm * tether.length_m * 1000.0
+        rows.append({"item": "tether (tangential, trailing straight)", "area_mm2": wetted,
+                     "cd": tether.cf_tangential, "cda_mm2": wetted * tether.cf_tangential,
+                     "source": "paper: 1 m 30 AWG pair; textbook Ct (robot.toml [tether])"})  # fmt: skip
+    total = sum(float(r["cda_mm2"]) for r in rows)  # type: ignore[arg-type]
+    for r in rows:
+        r["share"] = float(r["cda_mm2"]) / total if total else 0.0  # type: ignore[arg-type]
+    rows.append({"item": "total", "area_mm2": hydro.frontal_area_mm2, "cd": total / hydro.frontal_area_mm2,
+                 "cda_mm2": total, "share": 1.0, "source": "sum"})  # fmt: skip
+    return rows
+
+
+def appendage_cda_mm2(robot: Robot) -> float:
+    """Sum of ``Cd·A`` over ``[hydro.appendages]`` (mm²)."""
+    return float(sum(item.area_mm2 * item.cd for item in robot.hydro.appendages.values()))
+
+
 def drag_coefficient(aoa_deg: float | np.ndarray, robot: Robot) -> np.ndarray:
     """Drag coefficient (on the frontal area) at angle of attack ``aoa_deg``.
 
@@ -80,7 +126,13 @@ def drag_coefficient(aoa_deg: float | np.ndarray, robot: Robot) -> np.ndarray:
     >>> from trackkit.config import load_robot
     >>> r = load_robot()
     >>> [round(float(drag_coefficient(a, r)), 3) for a in (0, 30, -30, 90, 180)]
-    [0.18, 0.35, 0.35, 1.635, 0.18]
+    [0.243, 0.413, 0.413, 1.698, 0.243]
+
+    The hull alone (the paper's CFD values) without the appendages:
+
+    >>> bare = load_robot(overrides={"hydro.appendages": {}})
+    >>> [round(float(drag_coefficient(a, bare)), 3) for a in (0, 30, 90)]
+    [0.18, 0.35, 1.635]
     """
     hydro = robot.hydro
     a = np.abs((np.asarray(aoa_deg, dtype=float) + 180.0) % 360.0 - 180.0)
@@ -92,7 +144,8 @@ def drag_coefficient(aoa_deg: float | np.ndarray, robot: Robot) -> np.ndarray:
     s_end = math.sin(math.radians(table_end)) ** 2
     blend = (np.sin(np.radians(a)) ** 2 - s_end) / (1.0 - s_end)
     beyond = hydro.cd[-1] + (cd90 - hydro.cd[-1]) * np.clip(blend, 0.0, 1.0)
-    return np.where(a <= table_end, inside, beyond)
+    extra = appendage_cda_mm2(robot) / hydro.frontal_area_mm2
+    return np.where(a <= table_end, inside, beyond) + extra
 
 
 @dataclass(frozen=True)
@@ -141,8 +194,8 @@ def fluid_coefficients(robot: Robot) -> FluidCoefficients:
     --------
     >>> from trackkit.config import load_robot
     >>> fc = fluid_coefficients(load_robot())
-    >>> round(fc.cd(0.0), 2), round(fc.added_surge_kg * 1000, 1), round(fc.added_heave_kg * 1000, 1)
-    (0.18, 5.0, 7.6)
+    >>> round(fc.cd(0.0), 3), round(fc.added_surge_kg * 1000, 1), round(fc.added_heave_kg * 1000, 1)
+    (0.243, 5.0, 7.6)
     """
     hydro = robot.hydro
     rho = hydro.rho_water_kg_m3

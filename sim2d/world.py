@@ -62,12 +62,16 @@ import pymunk
 
 from sim2d.fluid import fluid_coefficients
 from sim2d.hull import effective_thickness_mm, pitch_inertia_kg_m2, submergence_table
+from sim2d.tether import TetherDrag
 from sim2d.thrusters import ThrustSource
 from trackkit.config import Robot
 from trackkit.errors import InputError
 
 G_M_S2 = 9.80665
 _DEG = 180.0 / math.pi
+# state check per step: a non-finite or runaway state stops the run (InputError)
+_RUNAWAY_M_S = 100.0
+_RUNAWAY_RAD_S = math.radians(20000.0)
 MOUNTS = ("free", "pivot", "bench")
 
 
@@ -180,6 +184,10 @@ class World:
         self._thr_top_m = ((t.x_mm - cx) * 1e-3, (t.z_top_mm - cz) * 1e-3)
         self._thr_bot_m = ((t.x_mm - cx) * 1e-3, (t.z_bottom_mm - cz) * 1e-3)
         self._thr_ref_mm = (t.x_mm, t.z_top_mm, t.z_bottom_mm)
+        # tether attachment: the tail, between the two propeller shafts (lever from the CoM)
+        self._tail_m = ((t.x_mm - cx) * 1e-3, ((t.z_top_mm + t.z_bottom_mm) / 2 - cz) * 1e-3)
+        self.tether = TetherDrag(robot, math.radians(pitch_deg)) if robot.tether.enabled else None
+        self.t_s = 0.0
         self._prop_d_mm = robot.propeller.diameter_mm
         self._lookup = self.table.lookup
         self._thrust_n = thrust.thrust_n
@@ -341,13 +349,21 @@ class World:
             torque -= k_base * xb * w
             base_damp = k_base * xb * xb  # the q part, treated implicitly below
         torque += self.tap_torque_nm
+        tether = self.tether
+        if tether is not None:  # force at the tail point, lab frame -> body frame and moment
+            tx, tz = self._tail_m
+            rx, rz = c * tx - s * tz, s * tx + c * tz  # lever from the CoM, lab frame
+            z_tail = pos.y + s * (tx + cxm) + c * (tz + czm)
+            fx_t, fz_t = tether.force(z_tail, vx - q * rz, vz + q * rx, dt)
+            fu += c * fx_t + s * fz_t
+            fw += -s * fx_t + c * fz_t
+            torque += rx * fz_t - rz * fx_t
         fl = fc
         mx = m + phi * fl.added_surge_kg
         mz = m + phi * fl.added_heave_kg
         inertia = self.inertia_kg_m2 + phi * fl.added_pitch_kg_m2
         if self._munk:
             torque -= phi * (fl.added_heave_kg - fl.added_surge_kg) * u * w
-        # semi-implicit update, drag and damping linearised about the current speed
         # water entry: the added mass the body gains takes its momentum (von Karman slamming);
         # leaving the water, the fluid keeps its momentum (no phi-dot term)
         phi_old = self._phi_prev
@@ -357,13 +373,26 @@ class World:
             u *= (mx - gain * fl.added_surge_kg) / mx
             w *= (mz - gain * fl.added_heave_kg) / mz
             q *= (inertia - gain * fl.added_pitch_kg_m2) / inertia
-        u_new = (u + dt * (fu + mz * q * w) / mx) / (1.0 + dt * lin / mx)
-        w_new = (w + dt * (fw - mx * q * u) / mz) / (1.0 + dt * lin / mz)
         damp = phi * (fl.damp_linear_nm_s + fl.damp_quad_nm_s2 * abs(q)) + base_damp + rot_damp
         q_new = (q + dt * torque / inertia) / (1.0 + dt * damp / inertia)
         theta_new = theta + q_new * dt
+        # momentum form (Kirchhoff): the lab-frame impulse of body + added mass changes by the
+        # explicit forces; the velocity follows at the end-of-step angle, drag implicit along each
+        # body axis. No force -> the impulse is constant: a drag-free spin keeps its momentum.
+        pu, pw = mx * u + dt * fu, mz * w + dt * fw
+        px, pz = c * pu - s * pw, s * pu + c * pw
         c2, s2 = math.cos(theta_new), math.sin(theta_new)
+        u_new = (c2 * px + s2 * pz) / (mx + dt * lin)
+        w_new = (-s2 * px + c2 * pz) / (mz + dt * lin)
         vx_new, vz_new = c2 * u_new - s2 * w_new, s2 * u_new + c2 * w_new
+        if not (abs(vx_new) + abs(vz_new) < _RUNAWAY_M_S and abs(q_new) < _RUNAWAY_RAD_S):
+            self._error = InputError(
+                f"the simulation diverged at t = {self.t_s:.4f} s "
+                f"(velocity ({vx_new:.3g}, {vz_new:.3g}) m/s, "
+                f"pitch rate {q_new * _DEG:.3g} deg/s; expected finite, below {_RUNAWAY_M_S:g} m/s and "
+                f"{_RUNAWAY_RAD_S * _DEG:.0f} deg/s)"
+            )
+            return
         body.velocity = (vx_new, vz_new)
         body.angular_velocity = q_new
         self._acc = ((vx_new - vx) / dt, (vz_new - vz) / dt)
@@ -373,11 +402,13 @@ class World:
         """Advance one physics step; returns the CoM acceleration (lab x, z), m/s²."""
         if self.mount == "free":  # no constraint: the velocity update's own change
             self.space.step(dt_s)
+            self.t_s += dt_s
             if self._error is not None:
                 raise self._error
             return self._acc
         v0 = self.body.velocity
         self.space.step(dt_s)
+        self.t_s += dt_s
         if self._error is not None:
             raise self._error
         v1 = self.body.velocity

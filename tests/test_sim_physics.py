@@ -13,6 +13,8 @@ from trackkit.config import load_robot
 from trackkit.geometry import hull_outline_mm
 
 G = 9.80665
+# closed-form checks of the hull and the integrator: no tether (its force is tested in test_sim_tether.py)
+NO_TETHER = {"tether.enabled": False}
 TILT_DEG = math.degrees(math.atan2(0.7, 1.7))  # CoB 0.7 mm forward, 1.7 mm above the CoM
 
 
@@ -25,7 +27,7 @@ def run(world: World, seconds: float, dt: float = 0.002):
 
 
 def test_submergence_table_matches_exact_clipping():
-    robot = load_robot()
+    robot = load_robot(overrides=NO_TETHER)
     tab = submergence_table(robot.hull.side)
     poly = hull_outline_mm(robot.hull.side, 120)
     rng = np.random.default_rng(1)
@@ -39,7 +41,7 @@ def test_submergence_table_matches_exact_clipping():
 
 
 def test_buoyancy_is_continuous_through_the_surface():
-    tab = submergence_table(load_robot().hull.side)
+    tab = submergence_table(load_robot(overrides=NO_TETHER).hull.side)
     levels = np.linspace(-40, 40, 2001)
     frac = np.array([tab.lookup(0.7, lv)[0] for lv in levels]) / tab.area_mm2
     assert frac[0] == 0.0 and frac[-1] == 1.0
@@ -47,7 +49,7 @@ def test_buoyancy_is_continuous_through_the_surface():
 
 
 def test_neutral_hover_drift_is_zero_over_10_s():
-    robot = load_robot()
+    robot = load_robot(overrides=NO_TETHER)
     # released level, 22 deg off its static tilt: it swings, but the CoM stays put
     world = World(robot, ConstantThrust(0.0), z_mm=-200.0, pitch_deg=0.0)
     com0 = world.state()
@@ -65,7 +67,7 @@ def test_neutral_hover_drift_is_zero_over_10_s():
 
 
 def test_static_nose_up_tilt_from_cob_offset():
-    robot = load_robot(overrides={"hydro.pitch_damping_linear_nm_s": 3e-4})
+    robot = load_robot(overrides={**NO_TETHER, "hydro.pitch_damping_linear_nm_s": 3e-4})
     world = World(robot, ConstantThrust(0.0), mount="pivot", z_mm=-200.0, pitch_deg=0.0)
     states = run(world, 6.0)
     assert abs(states[-1].pitch_deg - TILT_DEG) < 0.1
@@ -76,6 +78,7 @@ def test_static_nose_up_tilt_from_cob_offset():
 def test_small_angle_restoring_pitch_period(added):
     robot = load_robot(
         overrides={
+            **NO_TETHER,
             "hydro.pitch_damping_linear_nm_s": 0.0,
             "hydro.crossflow_cd": 0.0,
             "hydro.added_mass_scale": added,
@@ -103,6 +106,7 @@ def test_terminal_speed_under_constant_thrust(added_mass_scale):
     # symmetric body: CoB straight above the CoM, thrusters symmetric about it, level run
     robot = load_robot(
         overrides={
+            **NO_TETHER,
             "body.com_from_ref_mm": [-0.5, 0.0],
             "body.cob_from_com_mm": [0.0, 1.7],
             "hydro.added_mass_scale": added_mass_scale,
@@ -114,7 +118,7 @@ def test_terminal_speed_under_constant_thrust(added_mass_scale):
     dt = 0.001
     states = run(world, 4.0, dt)
     fc = fluid_coefficients(robot)
-    k = fc.drag_water_n_s2_m2 * robot.hydro.cd[0]
+    k = fc.drag_water_n_s2_m2 * fc.cd(0.0)  # hull + appendages
     v_term = math.sqrt(2 * thrust_n / k)
     mass = robot.body.mass_g / 1000 + fc.added_surge_kg
     tau = mass / (k * v_term)  # v(t) = v_t tanh(t / tau)
@@ -131,17 +135,19 @@ def test_added_mass_slows_the_acceleration():
     speeds = []
     for scale in (0.0, 1.0):
         world = World(
-            load_robot(overrides={**base, "hydro.added_mass_scale": scale}), ConstantThrust(0.05), z_mm=-500
+            load_robot(overrides={**NO_TETHER, **base, "hydro.added_mass_scale": scale}),
+            ConstantThrust(0.05),
+            z_mm=-500,
         )
         world.duty_top = world.duty_bot = 1.0
         speeds.append(run(world, 0.1, 0.001)[-1].vx_m_s)
     mass = 0.034
-    added = fluid_coefficients(load_robot()).added_surge_kg
+    added = fluid_coefficients(load_robot(overrides=NO_TETHER)).added_surge_kg
     assert speeds[0] / speeds[1] == pytest.approx((mass + added) / mass, rel=0.02)
 
 
 def _flight(rho_air: float):
-    robot = load_robot(overrides={"hydro.rho_air_kg_m3": rho_air})
+    robot = load_robot(overrides={**NO_TETHER, "hydro.rho_air_kg_m3": rho_air})
     world = World(robot, ConstantThrust(0.0), z_mm=300.0, pitch_deg=55.0, speed_m_s=2.5)
     dt = 0.0005
     z0, x0 = world.state().com_z_mm, world.state().com_x_mm
@@ -166,7 +172,7 @@ def test_ballistic_apex_and_range_in_air():
 
 def test_water_entry_shares_momentum_with_the_added_mass():
     # nose-down, falling along its axis, no drag: momentum balance through the entry
-    robot = load_robot(overrides={"hydro.drag_scale": 0.0, "hydro.base_lift": False})
+    robot = load_robot(overrides={**NO_TETHER, "hydro.drag_scale": 0.0, "hydro.base_lift": False})
     world = World(robot, ConstantThrust(0.0), z_mm=60.0, pitch_deg=-90.0, speed_m_s=2.0)
     mass, added = robot.body.mass_g / 1000, fluid_coefficients(robot).added_surge_kg
     dt = 0.0002
@@ -185,7 +191,7 @@ def test_rotor_lag_is_first_order_with_the_documented_time_constant():
     from sim2d.thrusters import propeller_thrust
     from sim2d.world import rotor_time_constants_s
 
-    robot = load_robot(overrides={"sim.rotor_inertia_kg_m2": 3e-8})
+    robot = load_robot(overrides={**NO_TETHER, "sim.rotor_inertia_kg_m2": 3e-8})
     tm = propeller_thrust(robot)
     tau = rotor_time_constants_s(robot, tm)[50]
     world = World(robot, tm, mount="bench", z_mm=-200.0)
@@ -200,7 +206,7 @@ def test_rotor_lag_is_first_order_with_the_documented_time_constant():
     assert thrust[k] == pytest.approx(steady * (1 - math.exp(-1)), rel=0.02)
     assert thrust[-1] == pytest.approx(steady, rel=0.01)
     # off by default: the thrust follows the duty at once
-    world = World(load_robot(), tm, mount="bench", z_mm=-200.0)
+    world = World(load_robot(overrides=NO_TETHER), tm, mount="bench", z_mm=-200.0)
     world.duty_top = 0.5
     world.step(dt)
     assert world.thrust_top_n == pytest.approx(steady)

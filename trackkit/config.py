@@ -191,6 +191,54 @@ class Controller:
 
 
 @dataclass(frozen=True)
+class Appendage:
+    """One item of the drag build-up: ``Cd`` on its reference ``area_mm2``, and where the numbers come from.
+
+    Its drag ``½ ρ Cd A |v|²`` adds to the hull's (the paper's CFD excludes the
+    rudder and propellers); ``source`` names the textbook, figure or measurement.
+    """
+
+    area_mm2: float
+    cd: float
+    source: str = ""
+
+    def check(self) -> str | None:
+        if self.area_mm2 < 0 or self.cd < 0:
+            return f"expected non-negative area_mm2 and cd, found {self.area_mm2}, {self.cd}"
+        return None
+
+
+@dataclass(frozen=True)
+class Tether:
+    """The power tether trailing from the tail (drag and airborne weight; see :mod:`sim2d.tether`).
+
+    A straight line of ``length_m`` pulled from the tail whose far part slides
+    along itself: tangential skin friction ``cf_tangential`` on the wetted surface
+    (``wetted_perimeter_mm`` × wetted length) and normal cross-flow ``cd_normal``
+    on ``diameter_mm`` where the line is swept sideways; the part above the water
+    hangs from the tail with ``weight_air_g_per_m``. ``weight_water_g_per_m`` is
+    the in-water weight carried by the tail (0: trimmed into the robot's buoyancy).
+    ``enabled = false`` (``--set tether.enabled=false``) gives the free robot.
+    """
+
+    enabled: bool = True
+    length_m: float = 1.0
+    diameter_mm: float = 1.0
+    wetted_perimeter_mm: float = 3.14
+    cf_tangential: float = 0.02
+    cd_normal: float = 1.2
+    weight_air_g_per_m: float = 1.3
+    weight_water_g_per_m: float = 0.0
+    resistance_ohm_per_m: float | None = None
+
+    def check(self) -> str | None:
+        sizes = (self.length_m, self.diameter_mm, self.wetted_perimeter_mm)
+        if min(*sizes, self.cf_tangential, self.cd_normal) < 0 or self.weight_air_g_per_m < 0:
+            return "expected non-negative tether length, sizes, coefficients and weight"
+        return None
+
+
+@dataclass(frozen=True)
 class Hydro:
     """Fluid forces for the simulator (:mod:`sim2d`); see ``[hydro]`` in the robot TOML.
 
@@ -223,6 +271,7 @@ class Hydro:
     added_mass_scale: float = 1.0
     thrust_scale: float = 1.0
     drag_scale: float = 1.0
+    appendages: dict[str, Appendage] = field(default_factory=dict)
 
     def check(self) -> str | None:
         if len(self.cd_aoa_deg) != len(self.cd) or len(self.cd) < 1:
@@ -291,6 +340,7 @@ class Robot:
     controller: Controller
     description: str = ""
     hydro: Hydro = field(default_factory=Hydro)
+    tether: Tether = field(default_factory=lambda: Tether(enabled=False))
     sim: SimSettings = field(default_factory=SimSettings)
     source: str = ""
 
