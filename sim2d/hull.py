@@ -269,3 +269,47 @@ def pitch_inertia_kg_m2(robot: Robot) -> float:
     polar_mm2 = (ixx + izz) / area
     dx, dz = robot.body.com_from_ref_mm
     return float(mass_kg * (polar_mm2 + dx * dx + dz * dz) * 1e-6)
+
+
+@dataclass(frozen=True)
+class ExtentTable:
+    """Lowest and highest point of the outline along lab-up, against pitch (for the surface events).
+
+    ``low[i]``/``high[i]`` are ``min``/``max`` over the outline of ``x sin θ + z cos θ``
+    (mm, relative to the reference point) at ``θ = 2π i / n_theta``; linear in
+    between, so the event functions are continuous in time and can be interpolated.
+    """
+
+    n_theta: int
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+
+    def lookup(self, theta_rad: float) -> tuple[float, float]:
+        """(lowest, highest) body-point height above the reference point, mm.
+
+        Examples
+        --------
+        >>> from trackkit.config import load_robot
+        >>> ext = extent_table(load_robot().hull.side)
+        >>> lo, hi = ext.lookup(0.0)
+        >>> round(hi - lo, 1)                      # level: the side view's 50 mm height
+        50.0
+        """
+        t = (theta_rad / (2.0 * math.pi)) % 1.0 * self.n_theta
+        i = int(t)
+        f = t - i
+        i0 = i % self.n_theta
+        i1 = (i + 1) % self.n_theta
+        return (
+            self.low[i0] + (self.low[i1] - self.low[i0]) * f,
+            self.high[i0] + (self.high[i1] - self.high[i0]) * f,
+        )
+
+
+@lru_cache(maxsize=8)
+def extent_table(view: HullView, *, n_theta: int = 720, n_outline: int = 60) -> ExtentTable:
+    """Precompute :class:`ExtentTable` of one hull view (cached per view)."""
+    poly = hull_outline_mm(view, n_outline)
+    thetas = 2 * math.pi * np.arange(n_theta) / n_theta
+    heights = poly[:, 0][None, :] * np.sin(thetas)[:, None] + poly[:, 1][None, :] * np.cos(thetas)[:, None]
+    return ExtentTable(n_theta, tuple(heights.min(axis=1).tolist()), tuple(heights.max(axis=1).tolist()))

@@ -31,6 +31,7 @@ speed, ...).
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,6 +41,7 @@ from typing import Protocol as TypingProtocol
 import numpy as np
 import pandas as pd
 
+from sim2d.hull import extent_table
 from sim2d.imu import Mpu6050
 from sim2d.thrusters import ThrustSource, propeller_thrust
 from sim2d.world import World
@@ -198,54 +200,70 @@ def simulate(
     events: dict[str, Any] = {}
     phase_starts: list[list[Any]] = []
 
+    body = world.body
+    ext = extent_table(robot.hull.side)
+    com_x_m, com_z_m = world._com_m
+
+    def probe() -> tuple[float, float, float, float]:
+        """Event functions now: reference height, lowest and highest hull point (mm), reference vz."""
+        theta = body.angle
+        z_ref = body.position.y * 1000.0
+        lo, hi = ext.lookup(theta)
+        rx = -(math.cos(theta) * com_x_m - math.sin(theta) * com_z_m)
+        return z_ref, z_ref + lo, z_ref + hi, body.velocity.y + body.angular_velocity * rx
+
+    def begin(i: int, t0: float) -> tuple[Phase, list[float], float, float]:
+        p = phases[i]
+        phase_starts.append([p.name, round(t0, 9)])
+        return p, [t0 + x for x in p.tap_times_s], p.tap_width_ms / 1000.0, p.tap_torque_mNm / 1000.0
+
+    def command(p: Phase, t_in: float, hold_deg: float) -> dict[str, Any]:
+        return {
+            "base_duty_pct": p.base_duty_pct, "pitch_ref_deg": p.pitch_ref_deg(t_in, hold_deg=hold_deg),
+            "pitch_control": p.pitch_control, "motors": p.motors, "limits": p.limits, "idle": is_idle(p.name),
+        }  # fmt: skip
+
     k = 0
     t = 0.0
     i_phase = 0
     phases = protocol.phases
     t_start = 0.0
-    hold = init.pitch_deg
     est = init.pitch_deg
     st = world.state()
-    prev_z = st.z_mm
-    prev_sub = world.submerged
-    prev_vz = 0.0
-    was_out = prev_sub <= 0.0
-    taps: list[float] = []
-    tap_w = 0.0
-    tap_nm = 0.0
-    duty = (0.0, 0.0)
-    while True:
-        ph = phases[i_phase]
-        if len(phase_starts) <= i_phase:  # entering a phase
-            phase_starts.append([ph.name, round(t_start, 9)])
-            hold = est
-            taps = [t_start + x for x in ph.tap_times_s]
-            tap_w = ph.tap_width_ms / 1000.0
-            tap_nm = ph.tap_torque_mNm / 1000.0
-        tin = t - t_start
-        ref = ph.pitch_ref_deg(tin, hold_deg=hold)
+    z0, lo0, hi0, vz0 = probe()
+    was_out = lo0 > 0.0
+    prev_err: float | None = None
+    # a scheduled phase switch: (time, reason); the protocol reacts one physics step after a body
+    # event and one loop period after the estimate crossed its tolerance, both interpolated, so
+    # event times and what follows them move continuously with the parameters
+    switch: tuple[float, str] | None = None
+    ph, taps, tap_w, tap_nm = begin(0, 0.0)
+    hold = est
+    done = False
+    while not done:
+        cmd = command(ph, t - t_start, hold)
         raw = imu.sample()
-        out = fw.step(
-            t,
-            raw,
-            base_duty_pct=ph.base_duty_pct,
-            pitch_ref_deg=ref,
-            pitch_control=ph.pitch_control,
-            motors=ph.motors,
-            limits=ph.limits,
-            idle=is_idle(ph.name),
-        )
+        before = copy.copy(fw)  # the pre-step firmware, to preview the next phase's output at a switch
+        out = fw.step(t, raw, **cmd)
         est = out.pitch_est_deg
         duty = (out.duty_top_pct, out.duty_bot_pct)
-        world.duty_top = duty[0] / 100.0
-        world.duty_bot = duty[1] / 100.0
         _record(track, phase_col, st, ph.name, t, world, duty, bl)
-        tele.append((int(round(t * 1000.0)), *raw, duty[0], duty[1], 0.0, ph.name, est, ref, out.u))
-        # physics over one loop period
-        body = world.body
+        tele.append(
+            (int(round(t * 1000.0)), *raw, duty[0], duty[1], 0.0, ph.name, est, cmd["pitch_ref_deg"], out.u)
+        )
+        if switch is None and ph.until == "pitch_reached":
+            err = abs(est - cmd["pitch_ref_deg"]) - tol
+            if err <= 0.0:
+                f = prev_err / (prev_err - err) if prev_err is not None and prev_err > 0.0 else 1.0
+                switch = (t + f * loop_dt, "pitch_reached")  # crossing at t - dt + f dt, one loop later
+            prev_err = err
+        limit = _phase_end_time(ph)
+        if limit is not None and t_start + limit <= t + loop_dt + 1e-9:
+            if switch is None or t_start + limit < switch[0]:
+                switch = (max(t_start + limit, t), "time")
         for j in range(n_sub):
+            ts = t + j * h
             if taps:
-                ts = t + j * h
                 torque = 0.0
                 for tt in taps:
                     # overlap of [ts, ts + h) with the tap pulse [tt, tt + width)
@@ -253,48 +271,69 @@ def simulate(
                     if ov > 0:
                         torque += tap_nm * ov / h
                 world.tap_torque_nm = torque
+            switching = switch is not None and switch[0] < ts + h - 1e-12 and i_phase + 1 < len(phases)
+            if switching:
+                nxt = phases[i_phase + 1]
+                preview = copy.copy(before).step(t, raw, **command(nxt, 0.0, est))
+                new = (preview.duty_top_pct, preview.duty_bot_pct)
+                f_old = min(max((switch[0] - ts) / h, 0.0), 1.0)
+                world.duty_top = (f_old * duty[0] + (1.0 - f_old) * new[0]) / 100.0
+                world.duty_bot = (f_old * duty[1] + (1.0 - f_old) * new[1]) / 100.0
+            else:
+                world.duty_top, world.duty_bot = duty[0] / 100.0, duty[1] / 100.0
             ax, az = world.step(h)
             imu.update(ax, az, body.angle, body.angular_velocity, h)
+            # body events on this physics step, interpolated linearly inside it
+            z1, lo1, hi1, vz1 = probe()
+            fired: list[tuple[str, float]] = []
+            if z0 < 0.0 <= z1:
+                fired.append(("surface_exit", ts + h * -z0 / (z1 - z0)))
+            if lo0 <= 0.0 < lo1:
+                fired.append(("fully_exited", ts + h * -lo0 / (lo1 - lo0)))
+                was_out = True
+            if was_out and lo0 > 0.0 >= lo1:
+                fired.append(("reentry", ts + h * lo0 / (lo0 - lo1)))
+                was_out = False
+            if hi0 > 0.0 >= hi1:
+                fired.append(("fully_submerged", ts + h * hi0 / (hi0 - hi1)))
+            if lo0 > 0.0 and lo1 > 0.0 and vz0 > 0.0 >= vz1:
+                fired.append(("apex", ts + h * vz0 / (vz0 - vz1)))
+            z0, lo0, hi0, vz0 = z1, lo1, hi1, vz1
+            for name, te in fired:
+                events.setdefault(name + "_s", round(te, 9))
+                if ph.until == name and switch is None:
+                    switch = (te + h, name)
+            if switching:  # the new phase starts at the switch instant
+                t_sw, reason = switch
+                if reason == "pitch_reached":
+                    events.setdefault("pitch_reached_s", round(t_sw, 9))
+                if ph.until is not None:
+                    if reason == "time":
+                        events.setdefault("timeouts", []).append(ph.name)
+                    else:
+                        events.setdefault("phase_ends", []).append([ph.name, ph.until, round(t_sw, 9)])
+                i_phase += 1
+                t_start = t_sw
+                ph, taps, tap_w, tap_nm = begin(i_phase, t_sw)
+                hold = est
+                prev_err = None
+                switch = None
+                duty = new
         world.tap_torque_nm = 0.0
         k += 1
         t = k * loop_dt
-        # events on the new state
         st = world.state()
-        sub = st.submerged
-        fired: set[str] = set()
-        if prev_z < 0.0 <= st.z_mm:
-            fired.add("surface_exit")
-        if prev_sub > 0.0 and sub <= 0.0:
-            fired.add("fully_exited")
-            was_out = True
-        if was_out and prev_sub <= 0.0 < sub:
-            fired.add("reentry")
-            was_out = False
-        if prev_sub < 1.0 <= sub:
-            fired.add("fully_submerged")
-        if sub <= 0.0 and prev_vz > 0.0 >= st.vz_m_s:
-            fired.add("apex")
-        if ph.until == "pitch_reached" and abs(est - ref) <= tol:
-            fired.add("pitch_reached")  # only meaningful where a phase waits for it
-        for name in fired:
-            events.setdefault(name + "_s", round(t, 9))
-        prev_z, prev_sub, prev_vz = st.z_mm, sub, st.vz_m_s
-        # phase end
-        tin = t - t_start
-        limit = _phase_end_time(ph)
-        done = (ph.until is not None and ph.until in fired) or (limit is not None and tin >= limit - 1e-9)
-        if done:
-            if ph.until is not None and ph.until not in fired:
-                events.setdefault("timeouts", []).append(ph.name)
-            elif ph.until is not None:
-                events.setdefault("phase_ends", []).append([ph.name, ph.until, round(t, 9)])
+        if switch is not None and i_phase + 1 >= len(phases) and switch[0] <= t + 1e-9:
+            if ph.until is not None:  # the last phase ends: at its event or its timeout
+                if switch[1] == "time":
+                    events.setdefault("timeouts", []).append(ph.name)
+                else:
+                    events.setdefault("phase_ends", []).append([ph.name, ph.until, round(switch[0], 9)])
             i_phase += 1
-            t_start = t
-            if i_phase >= len(phases):
-                break
-        if t > max_duration_s:
+            done = True
+        elif t > max_duration_s:
             events.setdefault("timeouts", []).append("max_duration_s")
-            break
+            done = True
     # final sample: one more loop step of the last phase (the firmware's real output)
     ph = phases[min(i_phase, len(phases) - 1)]
     raw = imu.sample()

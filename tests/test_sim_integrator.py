@@ -75,9 +75,10 @@ def test_drag_build_up_rows_and_the_tether_switch():
     rows = {r["item"]: r for r in drag_buildup(robot)}
     hull = rows["hull"]["cda_mm2"]
     assert hull == pytest.approx(0.18 * 569.0)
-    assert {"rudder_friction", "rudder_edges", "hubs", "guards", "gaps"} <= set(rows)
+    items = ("rudder_friction", "rudder_edges", "hubs", "guards", "gaps")
+    assert set(items) <= set(rows)
     assert all(r["source"] for r in rows.values())
-    appendages = sum(rows[k]["cda_mm2"] for k in ("rudder_friction", "rudder_edges", "hubs", "guards", "gaps"))
+    appendages = sum(rows[k]["cda_mm2"] for k in items)
     assert fluid_coefficients(robot).cd(0.0) * 569.0 == pytest.approx(hull + appendages, rel=1e-9)
     assert rows["total"]["cda_mm2"] > hull + appendages  # the tether's skin friction on top
     free = load_robot(overrides={"tether.enabled": False})

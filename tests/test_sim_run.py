@@ -42,8 +42,11 @@ def test_leap_phases_follow_the_events(leap):
     names = [n for n, _ in ev["phases"]]
     assert names == ["CRUISE", "PITCH_UP", "BURST", "LEAP", "REENTRY", "CRUISE"]
     start = dict((n, t) for n, t in ev["phases"][1:5])
-    assert ev["surface_exit_s"] < ev["fully_exited_s"] == start["LEAP"]
-    assert start["LEAP"] < ev["apex_s"] < ev["reentry_s"] == start["REENTRY"]
+    # events are interpolated inside the physics step; the protocol switches one physics step later
+    h = leap.settings["physics_dt_s"]
+    assert ev["surface_exit_s"] < ev["fully_exited_s"] == pytest.approx(start["LEAP"] - h, abs=1e-9)
+    assert start["LEAP"] < ev["apex_s"] < ev["reentry_s"] == pytest.approx(start["REENTRY"] - h, abs=1e-9)
+    assert [e[2] for e in ev["phase_ends"]] == [start[n] for n in ("BURST", "LEAP", "REENTRY")]
     assert "timeouts" not in ev
     d = leap.track.data
     flight = d[d["phase"] == "LEAP"]
@@ -196,3 +199,14 @@ def test_a_protocol_file_from_anywhere(tmp_path, robot):
     result = runner.invoke(app, ["sim", str(path), "--json"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.output)["events"]["end_s"] == 0.5
+
+
+@pytest.mark.parametrize("key", ["hydro.thrust_scale", "hydro.drag_scale"])
+def test_leap_figures_are_smooth_in_the_fit_scales(leap, key):
+    # events are interpolated inside the physics step and the phases switch at the interpolated
+    # instant: a 1 % step of a fit scale moves the leap by under 1 %, not by a loop tick's jump
+    for value in (0.99, 1.01):
+        res = simulate(load_protocol("leap"), load_robot(overrides={key: value}))
+        for metric in ("leap_height_bl", "leap_length_bl"):
+            assert res.metrics[metric] == pytest.approx(leap.metrics[metric], rel=0.01), (value, metric)
+        assert res.events["fully_exited_s"] != leap.events["fully_exited_s"]  # it did move
