@@ -200,17 +200,18 @@ def simulate(
     events: dict[str, Any] = {}
     phase_starts: list[list[Any]] = []
 
-    body = world.body
     ext = extent_table(robot.hull.side)
-    com_x_m, com_z_m = world._com_m
+
+    reach_mm = max(max(map(abs, ext.low)), max(map(abs, ext.high))) + 10.0
 
     def probe() -> tuple[float, float, float, float]:
-        """Event functions now: reference height, lowest and highest hull point (mm), reference vz."""
-        theta = body.angle
-        z_ref = body.position.y * 1000.0
+        """Event functions after a step: body-centre height, lowest and highest hull point (mm), vz."""
+        theta, z_m, _, vz_ref, _ = world.post
+        z_ref = z_m * 1000.0
+        if z_ref < -reach_mm or z_ref > reach_mm:  # far from the surface: the signs are certain
+            return z_ref, z_ref - reach_mm, z_ref + reach_mm, vz_ref
         lo, hi = ext.lookup(theta)
-        rx = -(math.cos(theta) * com_x_m - math.sin(theta) * com_z_m)
-        return z_ref, z_ref + lo, z_ref + hi, body.velocity.y + body.angular_velocity * rx
+        return z_ref, z_ref + lo, z_ref + hi, vz_ref
 
     def begin(i: int, t0: float) -> tuple[Phase, list[float], float, float]:
         p = phases[i]
@@ -282,7 +283,8 @@ def simulate(
             else:
                 world.duty_top, world.duty_bot = duty[0] / 100.0, duty[1] / 100.0
             ax, az = world.step(h)
-            imu.update(ax, az, body.angle, body.angular_velocity, h)
+            post = world.post
+            imu.update(ax, az, post[0], post[2], h)
             # body events on this physics step, interpolated linearly inside it
             z1, lo1, hi1, vz1 = probe()
             fired: list[tuple[str, float]] = []

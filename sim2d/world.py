@@ -198,6 +198,8 @@ class World:
         self._lag_dt = -1.0
         self._taus = rotor_time_constants_s(robot, thrust)
         self._error: Exception | None = None
+        #: after each step: (pitch rad, reference-point z m, pitch rate rad/s, reference-point vz m/s, x m)
+        self.post = (0.0, 0.0, 0.0, 0.0, 0.0)
         self._inv_area = 1.0 / self.table.area_mm2
         self._thrust_scale = robot.hydro.thrust_scale
         self._wake = 1.0 - robot.hydro.wake_fraction
@@ -231,6 +233,9 @@ class World:
                 self.space.add(pymunk.GearJoint(self.space.static_body, body, -body.angle, 1.0))
         self._update_submerged()
         self._phi_prev = self.submerged
+        q0, v0 = body.angular_velocity, body.velocity
+        vz_ref = v0.y + q0 * (s * self._com_m[1] - c * self._com_m[0])
+        self.post = (body.angle, body.position.y, q0, vz_ref, body.position.x)
 
     # ------------------------------------------------------------------ forces
     def _update_submerged(self) -> tuple[float, float, float]:
@@ -396,6 +401,9 @@ class World:
         body.velocity = (vx_new, vz_new)
         body.angular_velocity = q_new
         self._acc = ((vx_new - vx) / dt, (vz_new - vz) / dt)
+        # the state after this step: Pymunk moves the body first (with the previous velocities), then
+        # calls this velocity update, so the positions read here are the step's final ones
+        self.post = (theta, pos.y, q_new, vz_new + q_new * (s * czm - c * cxm), pos.x)
 
     # ------------------------------------------------------------------ stepping
     def step(self, dt_s: float) -> tuple[float, float]:
@@ -411,7 +419,11 @@ class World:
         self.t_s += dt_s
         if self._error is not None:
             raise self._error
-        v1 = self.body.velocity
+        body = self.body
+        v1, theta, q = body.velocity, body.angle, body.angular_velocity
+        cx, cz = self._com_m
+        c, s = math.cos(theta), math.sin(theta)
+        self.post = (theta, body.position.y, q, v1.y + q * (s * cz - c * cx), body.position.x)
         return (v1.x - v0.x) / dt_s, (v1.y - v0.y) / dt_s
 
     def state(self) -> BodyState:
