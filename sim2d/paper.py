@@ -49,6 +49,7 @@ length and the field exit height with each of the three fit scale factors
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -93,27 +94,107 @@ def tap_excursions_deg(result: SimResult, phase: str = "HOLD", window_s: float =
     return out
 
 
+#: The paper's free-swimming runs used an earlier rectangular hull: its drag is taken as the equivalent
+#: cuboid's CFD Cd (Fig. 4B: ~0.9 at 0 deg, 0.9-1.3 over +-30 deg) on the same frontal area; the
+#: rudder, hubs and tether are the same robot's. Only the cruise-speed row uses it.
+RECT_HULL = {"hydro.cd": [0.9, 1.0, 1.15, 1.3]}
+#: the ±10 % steps of each row's sensitivity columns
+SENSITIVITY = (("thrust", "hydro.thrust_scale"), ("drag", "hydro.drag_scale"))
+SENSITIVITY_TAGS = ("thrust_-10", "thrust_+10", "drag_-10", "drag_+10")
+#: (key, figure, published, low, high, target text, point and instant, protocol) of the issue's targets
+TARGETS = (
+    ("cruise_speed_bl_s", "free-swimming speed at 24 % (BL/s)", "4-6", 4.0, 6.0, "4-6",
+     "body centre, peak speed over the SINE phase (earlier rectangular hull: cuboid Cd, Fig. 4B)",
+     "sine_free/A10_f0.5"),
+    ("top_speed_bl_s", "top speed at full duty (BL/s)", 13.9, 0.8 * 13.9, 1.2 * 13.9, "13.9 +- 20 %",
+     "body centre, mean speed over the last 0.5 s of 3 s level swimming at 100 % duty", "cruise/full"),
+    ("leap_apex_bl", "leap apex (BL)", 1.6, 1.28, 1.92, "1.6 +- 20 %, monotonic in thrust",
+     "body centre, highest point of the flight above still water", "leap"),
+    ("leap_length_bl", "leap length (BL)", 3.7, 2.96, 4.44, "3.7 +- 20 %, monotonic in thrust",
+     "body centre, water-line up-crossing to down-crossing", "leap"),
+    ("tank_exit_speed_m_s", "tank exit speed (m/s)", 0.78, 0.585, 0.975, "0.78 +- 25 %",
+     "body centre (1 mm from the CoM), speed when the last hull point leaves the water", "water_exit"),
+    ("tank_exit_rise_bl", "tank exit CoM rise (BL)", 1.3, 0.975, 1.625, "1.3 +- 25 %",
+     "CoM, apex above still water", "water_exit"),
+    ("field_exit_bl", "field exit height (BL)", 2.8, 2.24, 3.36, "2.8 +- 20 %",
+     "CoM apex; vertical launch, nose at the water line, from rest", "water_exit/surface_start"),
+    ("pitch_up_s_30", "pitch-up to 30 deg (s)", 0.75, 0.0, 0.75, "<= 0.75",
+     "on-board estimate, step of the command to first within 5 % of the step", "pitch_up/up30"),
+    ("pitch_up_s_60", "pitch-up to 60 deg (s)", 0.75, 0.0, 0.75, "<= 0.75",
+     "on-board estimate, step of the command to first within 5 % of the step", "pitch_up/up60"),
+    ("pitch_up_s_90", "pitch-up to 90 deg (s)", 0.75, 0.0, 0.75, "<= 0.75",
+     "on-board estimate, step of the command to first within 5 % of the step", "pitch_up/up90"),
+)  # fmt: skip
+
+
+def _value_at(result: SimResult, column: str, t_s: float) -> float:
+    d = result.track.data
+    return float(np.interp(t_s, d["t_s"].to_numpy(), d[column].to_numpy()))
+
+
+def headline_figures(run: Any) -> tuple[dict[str, float], dict[str, SimResult]]:
+    """The target rows' simulated values, from ``run(name, case, extra_sets) -> SimResult``.
+
+    Returns the values by key (:data:`TARGETS`) and the runs by name.
+    """
+    runs = {
+        "sine_free": run("sine_free", "A10_f0.5", RECT_HULL),
+        "cruise_full": run("cruise", "full", {}),
+        "leap": run("leap", None, {}),
+        "water_exit": run("water_exit", None, {}),
+        "surface_start": run("water_exit", "surface_start", {}),
+    }
+    for target in (30, 60, 90):
+        runs[f"up{target}"] = run("pitch_up", f"up{target}", {})
+    d = runs["sine_free"].track.data
+    top = runs["cruise_full"].track.data
+    ex = runs["water_exit"]
+    out = {
+        "cruise_speed_bl_s": float(d.loc[d["phase"] == "SINE", "speed_bl_s"].max()),
+        "top_speed_bl_s": float(top.loc[top["t_s"] >= top["t_s"].iloc[-1] - 0.5, "speed_bl_s"].mean()),
+        "leap_apex_bl": float(runs["leap"].metrics["leap_height_bl"]),
+        "leap_length_bl": float(runs["leap"].metrics["leap_length_bl"]),
+        "tank_exit_speed_m_s": (
+            _value_at(ex, "speed_m_s", ex.events["fully_exited_s"])
+            if "fully_exited_s" in ex.events
+            else math.nan
+        ),
+        "tank_exit_rise_bl": float(ex.truth["com_apex_bl"]),
+        "field_exit_bl": float(runs["surface_start"].truth["com_apex_bl"]),
+    }
+    for target in (30, 60, 90):
+        out[f"pitch_up_s_{target}"] = reach_time_s(runs[f"up{target}"])
+    return out, runs
+
+
 def paper_table(
     *,
     robot_path: str | Path | None = None,
     sets: dict[str, Any] | None = None,
     seed: int = 0,
     quiet: bool = True,
+    sensitivity: bool = True,
 ) -> dict[str, Any]:
     """Simulate the paper's experiments and tabulate simulated vs published values.
 
     Returns
     -------
     dict
-        ``rows`` (``figure, published, simulated, pct_diff, point_and_instant,
-        protocol, kind``: ``prediction`` (scored against ±25 %), ``calibration`` or
-        ``reference``), ``rows_text`` (formatted), ``details`` (per-run metrics) and
-        ``notes`` (the remaining gaps and why).
+        ``rows``: each with a stable ``key``, ``figure``, ``published``,
+        ``simulated``, ``pct_diff``, ``target`` and ``within_target`` (the issue's
+        tolerance; other rows ±25 %), ``point_and_instant``, ``protocol``, ``kind``
+        (``prediction``: no parameter fitted to it; ``calibration``; ``reference``)
+        and, for the target rows, ``sensitivity``: the value with thrust and drag
+        at ×0.9 and ×1.1 (``thrust_-10``, ``thrust_+10``, ``drag_-10``,
+        ``drag_+10``); the leap rows add ``monotonic_in_thrust``. Also
+        ``rows_text`` (formatted), ``details`` (per-run metrics, the drag build-up)
+        and ``notes`` (the remaining gaps and why).
 
     Notes
     -----
-    About 20 simulations, ~3 s; tested in ``tests/test_sim_paper.py``.
+    About 60 simulations (20 without ``sensitivity``); tested in ``tests/test_sim_paper.py``.
     """
+    from sim2d.fluid import drag_buildup
     from trackkit.analysis.sine import sine_metrics
     from trackkit.io.telemetry import telemetry_trial
 
@@ -122,51 +203,79 @@ def paper_table(
     if bad:
         raise InputError(f"paper: expected robot overrides only (bundled protocols), found {bad}")
 
-    def run(name: str, case: str | None = None) -> SimResult:
-        protocol, robot = load_run(name, case=case, robot_path=robot_path, sets=sets)
-        return simulate(protocol, robot, seed=seed)
+    def run(name: str, case: str | None = None, extra: dict[str, Any] | None = None) -> SimResult:
+        protocol, robot = load_run(name, case=case, robot_path=robot_path, sets={**sets, **(extra or {})})
+        # the side-view metrics only where a row reads them (the leap); the rest read track and truth
+        return simulate(protocol, robot, seed=seed, metrics=name in ("leap", "water_exit"))
 
     rows: list[dict[str, Any]] = []
     details: dict[str, Any] = {}
 
-    def row(figure, published, simulated, pct, point, protocol, published_text=None, kind="prediction"):
+    def row(key, figure, published, simulated, pct, point, protocol, published_text=None, kind="prediction",
+            target=None, within=None):  # fmt: skip
         rows.append(
             {
+                "key": key,
                 "figure": figure,
                 "published": published_text if published_text is not None else published,
                 "simulated": simulated,
                 "pct_diff": pct,
+                "target": target if target is not None else "+- 25 %",
+                "within_target": bool(within) if within is not None else bool(abs(pct) <= 25),
                 "point_and_instant": point,
                 "protocol": protocol,
                 "kind": kind,
             }
         )
 
-    leap = run("leap")
-    m = leap.metrics
-    details["leap"] = {"metrics": _clean(m), "truth": leap.truth, "events": leap.events}
-    row(
-        "leap apex (BL)", 1.6, m["leap_height_bl"], _pct(m["leap_height_bl"], 1.6),
-        "body centre, highest point of the flight above still water", "leap",
-    )  # fmt: skip
-    row(
-        "leap length (BL)", 3.7, m["leap_length_bl"], _pct(m["leap_length_bl"], 3.7),
-        "body centre, water-line up-crossing to down-crossing", "leap",
-    )  # fmt: skip
-
+    figures, runs = headline_figures(run)
+    sens: dict[str, dict[str, float]] = {}
+    if sensitivity:
+        for label, key in SENSITIVITY:
+            for factor, tag in ((0.9, "-10"), (1.1, "+10")):
+                values, _ = headline_figures(lambda n, c, e, key=key, f=factor: run(n, c, {**e, key: f}))
+                sens[f"{label}_{tag}"] = values
+    for key, figure, published, lo, hi, target, point, protocol in TARGETS:
+        value = figures[key]
+        if isinstance(published, str):
+            edge = lo if value < lo else (hi if value > hi else value)
+            pct = _pct(value, edge)
+        else:  # the plain difference to the published value; within_target carries the tolerance
+            pct = _pct(value, published)
+        row(key, figure, published, value, pct, point, protocol, target=target,
+            within=bool(lo <= value <= hi))  # fmt: skip
+        if sens:
+            rows[-1]["sensitivity"] = {tag: values[key] for tag, values in sens.items()}
+            if key.startswith("leap_"):
+                lo_t, hi_t = sens["thrust_-10"][key], sens["thrust_+10"][key]
+                rows[-1]["monotonic_in_thrust"] = bool(lo_t < value < hi_t)
+                rows[-1]["within_target"] = rows[-1]["within_target"] and rows[-1]["monotonic_in_thrust"]
+    leap, ex, field = runs["leap"], runs["water_exit"], runs["surface_start"]
+    details["leap"] = {"metrics": _clean(leap.metrics), "truth": leap.truth, "events": leap.events}
+    details["water_exit"] = {"metrics": _clean(ex.metrics), "truth": ex.truth, "events": ex.events}
+    details["water_exit_surface_start"] = {"metrics": _clean(field.metrics), "truth": field.truth,
+                                           "events": field.events}  # fmt: skip
     for target in (30, 60, 90):
-        res = run("pitch_up", f"up{target}")
-        reach = reach_time_s(res)
+        res = runs[f"up{target}"]
         details[f"pitch_up_up{target}"] = {
-            "reach_s": reach,
+            "reach_s": figures[f"pitch_up_s_{target}"],
             "max_pitch_deg": float(res.track.column("pitch_deg").max()),
         }
-        row(
-            f"pitch-up to {target} deg (s)", 0.75, reach,
-            0.0 if reach <= 0.75 else _pct(reach, 0.75),
-            "on-board estimate, step of the command to first within 5 % of the step",
-            f"pitch_up/up{target}", published_text="<= 0.75",
-        )  # fmt: skip
+    details["sensitivity"] = sens
+    _, robot = load_run("leap", robot_path=robot_path, sets=sets)
+    details["drag_buildup"] = drag_buildup(robot)
+
+    # the current hull's free-swimming speed (the paper's speed runs used the earlier hull)
+    sw_now = run("sine_free", "A10_f0.5")
+    d = sw_now.track.data
+    now = float(d.loc[d["phase"] == "SINE", "speed_bl_s"].max())
+    row(
+        "cruise_speed_bl_s_current_hull", "free-swimming speed at 24 %, current hull (BL/s)", "4-6", now,
+        _pct(now, 4.0 if now < 4.0 else (6.0 if now > 6.0 else now)),
+        "body centre, peak speed over the SINE phase, the current hull's CFD Cd (paper: earlier hull)",
+        "sine_free/A10_f0.5", kind="reference", target="4-6 (measured with the earlier hull)",
+        within=4.0 <= now <= 6.0,
+    )  # fmt: skip
 
     for case in ("A10_f0.33", "A20_f0.33", "A30_f0.33", "A20_f0.2"):
         res = run("sine_pivot", case)
@@ -175,14 +284,15 @@ def paper_table(
         edge = 0.88 if ratio < 0.88 else (0.96 if ratio > 0.96 else ratio)
         details[f"sine_pivot_{case}"] = {k: sm[k] for k in ("amplitude_ratio", "phase_deg", "rmse_pct")}
         row(
-            f"pivot sine ratio {case}", "0.88-0.96", ratio, _pct(ratio, edge),
+            f"pivot_sine_ratio_{case}", f"pivot sine ratio {case}", "0.88-0.96", ratio, _pct(ratio, edge),
             "estimate vs command, IEEE 1057 fit after the first period", f"sine_pivot/{case}",
+            target="0.88-0.96 +- 25 %",
         )  # fmt: skip
     worst = max(
         details[f"sine_pivot_{c}"]["rmse_pct"] for c in ("A10_f0.33", "A20_f0.33", "A30_f0.33", "A20_f0.2")
     )
     row(
-        "pivot sine RMSE, worst of 0.2-0.33 Hz (% of A)", 11.0, worst,
+        "pivot_sine_rmse_pct_worst", "pivot sine RMSE, worst of 0.2-0.33 Hz (% of A)", 11.0, worst,
         0.0 if worst <= 11.0 else _pct(worst, 11.0),
         "estimate - command over the fit window", "sine_pivot", published_text="<= 11",
     )  # fmt: skip
@@ -190,17 +300,19 @@ def paper_table(
     sm = sine_metrics(telemetry_trial(res.telemetry, res.robot), protocol=res.protocol)
     details["sine_pivot_A20_f1"] = {k: sm[k] for k in ("amplitude_ratio", "phase_deg", "rmse_pct")}
     row(
-        "pivot sine RMSE at 1 Hz (% of A)", 30.0, sm["rmse_pct"], _pct(sm["rmse_pct"], 30.0),
-        "estimate - command over the fit window", "sine_pivot/A20_f1",
+        "pivot_sine_rmse_pct_1hz", "pivot sine RMSE at 1 Hz (% of A)", 30.0, sm["rmse_pct"],
+        _pct(sm["rmse_pct"], 30.0), "estimate - command over the fit window", "sine_pivot/A20_f1",
     )  # fmt: skip
     for case, published in (("A10_f0.5", 1.47), ("A10_f1", 4.15)):
-        res = run("sine_free", case)
+        res = sw_now if case == "A10_f0.5" else run("sine_free", case)
         sm = sine_metrics(telemetry_trial(res.telemetry, res.robot), protocol=res.protocol)
         details[f"sine_free_{case}"] = {k: sm[k] for k in ("amplitude_ratio", "phase_deg", "rmse_deg")}
         row(
-            f"free sine RMSE {case} (deg)", published, sm["rmse_deg"], _pct(sm["rmse_deg"], published),
+            f"free_sine_rmse_deg_{case}", f"free sine RMSE {case} (deg)", published, sm["rmse_deg"],
+            _pct(sm["rmse_deg"], published),
             "estimate - command over the fit window (paper: earlier hull, mean of 5)", f"sine_free/{case}",
         )  # fmt: skip
+    details["sine_free_A10_f0.5"]["peak_speed_bl_s"] = now
 
     taps = {}
     for case in ("uncontrolled", "controlled"):
@@ -209,42 +321,20 @@ def paper_table(
         details[f"taps_{case}"] = {"excursions_deg": taps[case]}
     unc, ctl = float(np.mean(taps["uncontrolled"])), float(np.mean(taps["controlled"]))
     row(
-        "tap swing uncontrolled (deg)", 12.0, unc, _pct(unc, 12.0),
+        "tap_swing_uncontrolled_deg", "tap swing uncontrolled (deg)", 12.0, unc, _pct(unc, 12.0),
         "estimate, max |change| within 1 s of each tap, mean of 3 (tap impulse calibrated here)",
         "taps/uncontrolled", kind="calibration",
     )  # fmt: skip
     row(
-        "tap excursion controlled (deg)", 3.0, ctl, _pct(ctl, 3.0),
+        "tap_excursion_controlled_deg", "tap excursion controlled (deg)", 3.0, ctl, _pct(ctl, 3.0),
         "estimate, max |change| within 1 s of each tap, mean of 3 (prediction)", "taps/controlled",
     )  # fmt: skip
 
-    exit_ = run("water_exit")
-    t = exit_.truth
-    details["water_exit"] = {"metrics": _clean(exit_.metrics), "truth": t, "events": exit_.events}
-    row(
-        "tank exit CoM rise (BL)", 1.3, t["com_apex_bl"], _pct(t["com_apex_bl"], 1.3),
-        "CoM, apex above still water", "water_exit",
-    )  # fmt: skip
-    row(
-        "tank exit speed (m/s)", 0.78, t["com_up_speed_m_s"], _pct(t["com_up_speed_m_s"], 0.78),
-        "CoM, at its water-line up-crossing", "water_exit",
-    )  # fmt: skip
-
-    field = run("water_exit", "surface_start")
     f = field.truth
-    details["water_exit_surface_start"] = {
-        "metrics": _clean(field.metrics),
-        "truth": f,
-        "events": field.events,
-    }
     row(
-        "field exit height (BL)", 2.8, f["com_apex_bl"], _pct(f["com_apex_bl"], 2.8),
-        "CoM apex; vertical launch, nose at the water line, from rest", "water_exit/surface_start",
-    )  # fmt: skip
-    row(
-        "paper's estimate (BL)", 4.0, f["com_apex_bl"], _pct(f["com_apex_bl"], 4.0),
-        "same run; the estimate: T/W 4.7, 1 BL run-up, no added mass, bollard thrust",
-        "water_exit/surface_start", kind="reference",
+        "paper_estimate_bl", "paper's estimate (BL)", 4.0, f["com_apex_bl"], _pct(f["com_apex_bl"], 4.0),
+        "same run as the field exit; the estimate: T/W 4.7, 1 BL run-up, no added mass, bollard thrust",
+        "water_exit/surface_start", kind="reference", target="reference",
     )  # fmt: skip
     # what separates the estimate from the measurement: the same run with the effects added one by one
     from sim2d.thrusters import ConstantThrust
@@ -261,12 +351,16 @@ def paper_table(
     if bench_gf is None:
         bench_gf = bench_bollard(prop, DCMotor.from_config(robot.motor), 4.8).thrust_gf
     bollard = bench_gf / 1000 * G_M_S2
+    hull_only = {"hydro.appendages": {}, "tether.enabled": False}  # the estimate's drag: the CFD hull's
     steps = [
-        ("estimate's assumptions (bollard thrust, no added mass, no ventilation)",
-         {"hydro.added_mass_scale": 0.0, "hydro.ventilation_depth_ratio": 0.0}, ConstantThrust(bollard)),
-        ("+ added mass", {"hydro.ventilation_depth_ratio": 0.0}, ConstantThrust(bollard)),
-        ("+ thrust falling with advance ratio (B-series)", {"hydro.ventilation_depth_ratio": 0.0}, None),
-        ("+ ventilation near the surface (default robot)", {}, None),
+        ("estimate's assumptions (bollard thrust, hull drag only, no added mass, no ventilation)",
+         {**hull_only, "hydro.added_mass_scale": 0.0, "hydro.ventilation_depth_ratio": 0.0},
+         ConstantThrust(bollard)),
+        ("+ added mass", {**hull_only, "hydro.ventilation_depth_ratio": 0.0}, ConstantThrust(bollard)),
+        ("+ thrust falling with advance ratio (B-series)",
+         {**hull_only, "hydro.ventilation_depth_ratio": 0.0}, None),
+        ("+ ventilation near the surface", hull_only, None),
+        ("+ rudder, hubs, gaps and tether drag (default robot)", {}, None),
     ]  # fmt: skip
     breakdown = []
     for label, extra, thrust in steps:
@@ -275,50 +369,33 @@ def paper_table(
         breakdown.append({"step": label, "com_apex_bl": res.truth["com_apex_bl"],
                           "com_up_speed_m_s": res.truth["com_up_speed_m_s"]})  # fmt: skip
     details["estimate_breakdown"] = breakdown
-    for item in breakdown:
+    for i, item in enumerate(breakdown):
+        ref = 4.0 if i == 0 else 2.8
         row(
-            f"  {item['step']}", 4.0 if item is breakdown[0] else 2.8, item["com_apex_bl"],
-            _pct(item["com_apex_bl"], 4.0 if item is breakdown[0] else 2.8),
+            f"estimate_step_{i}", f"  {item['step']}", ref, item["com_apex_bl"],
+            _pct(item["com_apex_bl"], ref),
             "CoM apex, surface start (vs 4 BL for the first line, 2.8 BL for the others)",
-            "water_exit/surface_start", kind="reference",
+            "water_exit/surface_start", kind="reference", target="reference",
         )  # fmt: skip
 
-    sw = run("sine_free", "A10_f0.5")
-    d = sw.track.data
-    peak = float(d.loc[d["phase"] == "SINE", "speed_bl_s"].max())
-    edge = 4.0 if peak < 4.0 else (6.0 if peak > 6.0 else peak)
-    details["sine_free_A10_f0.5"]["peak_speed_bl_s"] = peak
-    row(
-        "free sine peak speed at 24 % (BL/s)", "4-6", peak, _pct(peak, edge),
-        "body centre speed, peak over the SINE phase (paper: earlier rectangular hull)",
-        "sine_free/A10_f0.5", kind="reference",
-    )  # fmt: skip
-
-    sensitivity = []  # how the headline figures move with the fit's three scale factors
-    for key in ("hydro.thrust_scale", "hydro.drag_scale", "hydro.added_mass_scale"):
-        for factor in (0.8, 1.2):
-            line: dict[str, Any] = {"parameter": key, "value": factor}
-            for label, name, case, pick in (
-                ("leap apex BL", "leap", None, lambda r: r.metrics["leap_height_bl"]),
-                ("leap length BL", "leap", None, lambda r: r.metrics["leap_length_bl"]),
-                ("field exit BL", "water_exit", "surface_start", lambda r: r.truth["com_apex_bl"]),
-            ):
-                protocol, rob = load_run(name, case=case, robot_path=robot_path, sets={**sets, key: factor})
-                line[label] = pick(simulate(protocol, rob, seed=seed))
-            sensitivity.append(line)
-    details["sensitivity"] = sensitivity
     notes = _notes(rows, details)
     rows_text = [
         {
-            "figure": r["figure"],
+            "key": r["key"],
+            "figure": r["figure"].strip(),
             "published": r["published"] if isinstance(r["published"], str) else f"{r['published']:g}",
             "simulated": f"{r['simulated']:.3g}",
             "diff %": "" if r["pct_diff"] != r["pct_diff"] else f"{r['pct_diff']:+.0f}",
+            "target": r["target"],
+            "ok": "yes" if r["within_target"] else "no",
+            "T-10/T+10/D-10/D+10": (
+                "/".join(f"{r['sensitivity'][t]:.3g}" for t in SENSITIVITY_TAGS) if "sensitivity" in r else ""
+            ),
             "kind": r["kind"],
             "point / instant": r["point_and_instant"],
         }
         for r in rows
-    ]
+    ]  # fmt: skip
     return {"rows": rows, "rows_text": rows_text, "details": details, "notes": notes}
 
 
@@ -328,14 +405,22 @@ def _clean(metrics: dict[str, Any]) -> dict[str, Any]:
 
 def _notes(rows: list[dict[str, Any]], details: dict[str, Any]) -> list[str]:
     scored = [r for r in rows if r["kind"] == "prediction"]
-    within = [r["figure"] for r in scored if abs(r["pct_diff"]) <= 25]
-    outside = [f"{r['figure']} ({r['pct_diff']:+.0f} %)" for r in scored if not abs(r["pct_diff"]) <= 25]
+    within = [r["key"] for r in scored if r["within_target"]]
+    outside = [f"{r['key']} ({r['simulated']:.3g}; {r['target']})" for r in scored if not r["within_target"]]
     ex = details["water_exit"]["truth"]
+    total = details["drag_buildup"][-1]
+    hull = details["drag_buildup"][0]
     notes = [
-        f"predictions within ±25 %: {', '.join(within) or 'none'}",
-        f"predictions outside ±25 %: {', '.join(outside) or 'none'}",
+        f"predictions within their target: {', '.join(within) or 'none'}",
+        f"predictions outside their target: {', '.join(outside) or 'none'}",
         "not scored: the tap impulse calibration row and the reference rows (the paper's estimate, its "
-        "breakdown, the free-swimming speed measured with the earlier hull)",
+        "breakdown, the current hull's free-swimming speed)",
+        (
+            f"drag build-up: CdA {total['cda_mm2']:.0f} mm^2 at 0 deg, of which the CFD hull "
+            f"{hull['cda_mm2']:.0f} mm^2; every item is sourced (robot.toml), none fitted to a speed. The "
+            "published speeds would need several times the thrust-to-drag ratio the paper's own thrust "
+            "and CFD drag give (sim2d docs, known limits)"
+        ),
         (
             "tank exit: the simulated CoM crosses the water line at "
             f"{ex['com_up_speed_m_s']:.2f} m/s, free flight from there would rise "
@@ -343,21 +428,10 @@ def _notes(rows: list[dict[str, Any]], details: dict[str, Any]) -> list[str]:
             "thrust keeps acting until the propellers leave the water "
             f"(body centre {ex['ref_z_at_full_exit_bl']:.2f} BL above the surface, "
             f"{ex['ref_speed_at_full_exit_m_s']:.2f} m/s), so no single crossing speed predicts the rise; "
-            "the published 0.78 m/s (0.48 BL of free rise) and 1.3 BL cannot both refer to the CoM "
-            "at its crossing."
+            "the published 0.78 m/s (0.48 BL of free rise) and 1.3 BL cannot both be ballistic "
+            "from one instant."
         ),
     ]
-    sens = details.get("sensitivity") or []
-    if sens:
-        apex = [line["leap apex BL"] for line in sens]
-        field = [line["field exit BL"] for line in sens]
-        notes.append(
-            "the simulated leap is ill-conditioned: with any one scale factor at 0.8 or 1.2 its apex spans "
-            f"{min(apex):.2f}-{max(apex):.2f} BL, not monotonically, because the pitch-up ends (pitch "
-            "reached) at a depth that decides how much burst is left before the surface; the field exit "
-            f"moves smoothly ({min(field):.2f}-{max(field):.2f} BL), so the leap apex agreement is the "
-            "weaker evidence"
-        )
     return notes
 
 
@@ -366,10 +440,15 @@ def markdown(result: dict[str, Any]) -> str:
     from trackkit.report.tables import markdown_table
 
     parts = [markdown_table(result["rows_text"]), "\n".join(f"- {n}" for n in result["notes"])]
-    if result["details"].get("sensitivity"):
+    buildup = result["details"].get("drag_buildup")
+    if buildup:
         parts += [
-            "Sensitivity of the headline figures to the fit's scale factors (default robot = 1):",
-            markdown_table(result["details"]["sensitivity"]),
+            "Drag build-up at 0 deg (CdA = Cd x area, mm^2):",
+            markdown_table(
+                [{"item": b["item"], "area mm^2": f"{b['area_mm2']:.4g}", "Cd": f"{b['cd']:.3g}",
+                  "CdA mm^2": f"{b['cda_mm2']:.1f}", "share": f"{b['share']:.0%}", "source": b["source"]}
+                 for b in buildup]  # fmt: skip
+            ),
         ]
     return "\n\n".join(parts)
 

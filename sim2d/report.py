@@ -50,7 +50,7 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
         )
     files.append(plot_runs({k: results[k] for k in ("leap", "water_exit", "water_exit/surface_start")},
                            out / "trajectories.png"))  # fmt: skip
-    paper = paper_table(robot_path=robot_path)
+    paper = paper_table(robot_path=robot_path, sensitivity=False)  # the ±10 % columns: `trackkit sim paper`
     files += write_paper(paper, out)
     md = "\n\n".join(
         [
@@ -66,6 +66,9 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     console = text_table(rows) + "\n\n" + text_table(paper["rows_text"])
     summary = {
         "runs": {r["run"]: {k: v for k, v in r.items() if k != "run"} for r in rows},
-        "paper": [{k: r[k] for k in ("figure", "published", "simulated", "pct_diff")} for r in paper["rows"]],
+        "paper": [
+            {k: r[k] for k in ("key", "figure", "published", "simulated", "pct_diff", "within_target")}
+            for r in paper["rows"]
+        ],
     }
     return DemoSection("Simulator (sim2d)", md, console, summary, files)

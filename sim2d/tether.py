@@ -59,9 +59,10 @@ class TetherDrag:
     def __init__(self, robot: Robot, pitch_rad: float):
         tether = robot.tether
         rho = robot.hydro.rho_water_kg_m3
+        scale = robot.hydro.drag_scale  # the fit's drag scale covers the tether's drag too
         self.length_m = tether.length_m
-        self.k_tangential = 0.5 * rho * tether.cf_tangential * tether.wetted_perimeter_mm * 1e-3
-        self.k_normal = 0.5 * rho * tether.cd_normal * tether.diameter_mm * 1e-3 / 4.0
+        self.k_tangential = 0.5 * rho * tether.cf_tangential * tether.wetted_perimeter_mm * 1e-3 * scale
+        self.k_normal = 0.5 * rho * tether.cd_normal * tether.diameter_mm * 1e-3 / 4.0 * scale
         self.w_air_n_m = tether.weight_air_g_per_m * 1e-3 * G_M_S2
         self.w_water_n_m = tether.weight_water_g_per_m * 1e-3 * G_M_S2
         self.angle_rad = pitch_rad + math.pi

@@ -16,17 +16,43 @@ def table():
     return paper_table()
 
 
-def test_every_row_names_point_instant_and_kind(table):
-    figures = [r["figure"] for r in table["rows"]]
-    assert figures[:2] == ["leap apex (BL)", "leap length (BL)"]
-    for needed in ("pitch-up to 90 deg (s)", "pivot sine ratio A20_f0.2", "tap excursion controlled (deg)",
-                   "field exit height (BL)", "paper's estimate (BL)", "tank exit speed (m/s)"):  # fmt: skip
-        assert needed in figures
+TARGET_KEYS = (
+    "cruise_speed_bl_s", "top_speed_bl_s", "leap_apex_bl", "leap_length_bl", "tank_exit_speed_m_s",
+    "tank_exit_rise_bl", "field_exit_bl", "pitch_up_s_30", "pitch_up_s_60", "pitch_up_s_90",
+)  # fmt: skip
+
+
+def test_every_row_names_key_point_instant_and_kind(table):
+    keys = [r["key"] for r in table["rows"]]
+    assert keys[: len(TARGET_KEYS)] == list(TARGET_KEYS) and len(set(keys)) == len(keys)
+    for needed in ("pivot_sine_ratio_A20_f0.2", "tap_excursion_controlled_deg", "paper_estimate_bl"):
+        assert needed in keys
     for r in table["rows"]:
         assert r["point_and_instant"] and r["kind"] in ("prediction", "calibration", "reference")
+        assert isinstance(r["within_target"], bool) and r["target"]
         published = r["published"]
         if isinstance(published, float) and r["kind"] != "reference":
             assert r["pct_diff"] == pytest.approx(100 * (r["simulated"] - published) / published)
+
+
+def test_target_rows_carry_their_sensitivity_to_thrust_and_drag(table):
+    rows = {r["key"]: r for r in table["rows"]}
+    for key in TARGET_KEYS:
+        sens = rows[key]["sensitivity"]
+        assert set(sens) == {"thrust_-10", "thrust_+10", "drag_-10", "drag_+10"}
+        assert all(v == v for v in sens.values())  # finite: every perturbed run reached its figure
+    for key in ("cruise_speed_bl_s", "top_speed_bl_s", "field_exit_bl"):
+        sens, value = rows[key]["sensitivity"], rows[key]["simulated"]
+        # more thrust or less drag: faster and higher
+        assert sens["thrust_-10"] < value < sens["thrust_+10"] and sens["drag_+10"] < value < sens["drag_-10"]
+    for key in ("leap_apex_bl", "leap_length_bl"):
+        r = rows[key]
+        lo, hi = r["sensitivity"]["thrust_-10"], r["sensitivity"]["thrust_+10"]
+        assert r["monotonic_in_thrust"] == (lo < r["simulated"] < hi)
+        inside = abs(r["simulated"] / r["published"] - 1) <= 0.2
+        assert r["within_target"] == (r["monotonic_in_thrust"] and inside)
+    # the earlier rectangular hull (cuboid Cd) swims slower than the current one at the same duty
+    assert rows["cruise_speed_bl_s"]["simulated"] < rows["cruise_speed_bl_s_current_hull"]["simulated"]
 
 
 def test_estimate_breakdown_goes_from_the_papers_assumptions_down(table):
@@ -59,8 +85,9 @@ def test_reach_time_matches_the_estimate_trace():
 
 def test_paper_files_and_protocol_overrides_rejected(tmp_path, table):
     md, js = write_paper(table, tmp_path)
-    assert md.read_text().startswith("# sim2d vs the paper") and "field exit height" in md.read_text()
-    assert json.loads(js.read_text())["rows"][0]["figure"] == "leap apex (BL)"
+    assert md.read_text().startswith("# sim2d vs the paper") and "field_exit_bl" in md.read_text()
+    assert json.loads(js.read_text())["rows"][0]["key"] == "cruise_speed_bl_s"
+    assert "Drag build-up" in md.read_text()
     with pytest.raises(InputError, match="robot overrides only"):
         paper_table(sets={"initial.z_mm": -50.0})
 

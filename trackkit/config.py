@@ -153,20 +153,6 @@ class Supply:
 
 
 @dataclass(frozen=True)
-class Tether:
-    """The tether: length and conductors (electrical: the loop resistance)."""
-
-    length_m: float = 1.0
-    conductors: int = 2
-    resistance_ohm_per_m: float = 0.3386
-
-    def check(self) -> str | None:
-        if self.length_m < 0 or self.conductors < 1 or self.resistance_ohm_per_m < 0:
-            return "expected length_m >= 0, conductors >= 1 and resistance_ohm_per_m >= 0"
-        return None
-
-
-@dataclass(frozen=True)
 class Propeller:
     """Wageningen B-series propeller parameters."""
 
@@ -269,23 +255,28 @@ class Tether:
     on ``diameter_mm`` where the line is swept sideways; the part above the water
     hangs from the tail with ``weight_air_g_per_m``. ``weight_water_g_per_m`` is
     the in-water weight carried by the tail (0: trimmed into the robot's buoyancy).
-    ``enabled = false`` (``--set tether.enabled=false``) gives the free robot.
+    ``enabled = false`` (``--set tether.enabled=false``) gives the free robot
+    (no drag; the electrics still count ``conductors`` × ``length_m`` ×
+    ``resistance_ohm_per_m`` of loop resistance, :mod:`trackkit.motor`).
     """
 
     enabled: bool = True
     length_m: float = 1.0
+    conductors: int = 2
+    resistance_ohm_per_m: float = 0.3386
     diameter_mm: float = 1.0
     wetted_perimeter_mm: float = 3.14
     cf_tangential: float = 0.02
     cd_normal: float = 1.2
     weight_air_g_per_m: float = 1.3
     weight_water_g_per_m: float = 0.0
-    resistance_ohm_per_m: float | None = None
 
     def check(self) -> str | None:
         sizes = (self.length_m, self.diameter_mm, self.wetted_perimeter_mm)
         if min(*sizes, self.cf_tangential, self.cd_normal) < 0 or self.weight_air_g_per_m < 0:
             return "expected non-negative tether length, sizes, coefficients and weight"
+        if self.conductors < 1 or self.resistance_ohm_per_m < 0:
+            return "expected conductors >= 1 and resistance_ohm_per_m >= 0"
         return None
 
 
@@ -301,8 +292,9 @@ class Hydro:
     Kamm-cut base (pitch damping and weathercock stability in forward motion).
     ``ventilation_depth_ratio``: thrust ramps to zero as the propeller shaft rises to
     within that many radii of the surface (0: immersed disc fraction only). The
-    ``*_scale`` factors multiply the modelled added mass, thrust and drag (for fitting:
-    ``{"hydro.thrust_scale": 1.1}``).
+    ``*_scale`` factors multiply the modelled added mass, thrust and drag (``drag_scale``:
+    hull, appendages and tether; for fitting: ``{"hydro.thrust_scale": 1.1}``).
+    ``appendages``: the drag build-up beyond the CFD hull (:class:`Appendage` items).
     """
 
     rho_water_kg_m3: float = 998.0
@@ -391,7 +383,6 @@ class Robot:
     controller: Controller
     description: str = ""
     hydro: Hydro = field(default_factory=Hydro)
-    tether: Tether = field(default_factory=lambda: Tether(enabled=False))
     sim: SimSettings = field(default_factory=SimSettings)
     supply: Supply = field(default_factory=Supply)
     tether: Tether = field(default_factory=Tether)
