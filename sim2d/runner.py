@@ -262,6 +262,7 @@ def simulate(
         if limit is not None and t_start + limit <= t + loop_dt + 1e-9:
             if switch is None or t_start + limit < switch[0]:
                 switch = (max(t_start + limit, t), "time")
+        blended = False
         for j in range(n_sub):
             ts = t + j * h
             if taps:
@@ -280,8 +281,9 @@ def simulate(
                 f_old = min(max((switch[0] - ts) / h, 0.0), 1.0)
                 world.duty_top = (f_old * duty[0] + (1.0 - f_old) * new[0]) / 100.0
                 world.duty_bot = (f_old * duty[1] + (1.0 - f_old) * new[1]) / 100.0
-            else:
+            elif j == 0 or blended:
                 world.duty_top, world.duty_bot = duty[0] / 100.0, duty[1] / 100.0
+            blended = switching
             ax, az = world.step(h)
             post = world.post
             imu.update(ax, az, post[0], post[2], h)
