@@ -1,6 +1,8 @@
 """sim2d speed: real-time factor of a leap, cost per physics step vs bare Pymunk, a 200-run sweep.
 
 Run: ``python benchmarks/bench_sim.py [--runs 200] [--jobs 2]``. Prints medians.
+The default robot: drag build-up, tether, interpolated events and the thrusters
+of ``[supply]`` all included.
 
 * Real-time factor (simulated seconds per wall second) of the bundled ``leap``
   and of a 5 s leap (first cruise lengthened), metrics included; targets: a 5 s
