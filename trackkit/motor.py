@@ -20,8 +20,9 @@ MOSFET PWM (averaging)
     voltage is ``d V_bus`` (the diode drop in the off-time is neglected) and the
     bus supplies the mean current ``d I``. The current cannot reverse (no
     regeneration): when the back-EMF exceeds ``d V_bus`` the motor coasts and the
-    propeller freewheels. Discontinuous conduction (small duty, light load)
-    would raise the mean voltage toward the back-EMF; the model ignores it.
+    propeller freewheels (the winding then draws ``(V − K_e ω)/R`` clipped to
+    ``0..I_0``). Discontinuous conduction (small duty, light load) would raise
+    the mean voltage toward the back-EMF; the model ignores it.
 Supply and tether (:class:`Supply`, robot ``[supply]`` and ``[tether]``)
     A laboratory supply (paper: 12–20 V) feeds the robot through the tether's
     two conductors (loop resistance ``2 L r`` with ``r`` per metre of one
@@ -30,7 +31,10 @@ Supply and tether (:class:`Supply`, robot ``[supply]`` and ``[tether]``)
     constant with the tether, ``R_t C`` (≈ 0.7 ms), is far below the 10 ms loop
     tick, so the bus is quasi-static: ``V_bus = V_s − R_t (Σ d_k I_k + P_logic /
     V_bus)``, the two motors sagging it together (:class:`Bus`). The capacitor
-    only smooths the PWM ripple (:meth:`Supply.ripple_v`).
+    only smooths the PWM ripple (:meth:`Supply.ripple_v`). An optional current
+    limit turns the supply constant-current above it.
+Calibration (:func:`fit_motor`) and the simulator's table (:class:`DriveTable`)
+    See their docstrings and ``docs/dyno.md`` ("Motor electrics").
 
 Examples
 --------
@@ -57,10 +61,12 @@ from trackkit.errors import InputError
 from trackkit.propeller import (
     G_M_S2,
     RHO_WATER_KG_M3,
+    OperatingPoint,
     PropellerLike,
     bollard_point,
     kt_kq,
     solve_line_points,
+    sweep_rows,
 )
 
 TWO_PI = 2.0 * math.pi
@@ -178,6 +184,7 @@ class ElectricalPoint:
     power_w: float
     reynolds: float
     warnings: tuple[str, ...] = ()
+    point: OperatingPoint | None = None
 
     @property
     def thrust_gf_per_a(self) -> float:
@@ -202,7 +209,12 @@ class ElectricalPoint:
 
 
 def bollard(
-    propeller: PropellerLike, motor: DCMotor, voltage_v: float, *, rho_kg_m3: float = RHO_WATER_KG_M3
+    propeller: PropellerLike,
+    motor: DCMotor,
+    voltage_v: float,
+    *,
+    rho_kg_m3: float = RHO_WATER_KG_M3,
+    reynolds_correction: bool = False,
 ) -> ElectricalPoint:
     """The bollard (J = 0) point of ``propeller`` on ``motor`` at terminal voltage ``voltage_v`` (duty 1).
 
@@ -215,7 +227,9 @@ def bollard(
     """
     if not (math.isfinite(voltage_v) and voltage_v > 0):
         raise InputError(f"motor: expected a positive voltage in V, found {voltage_v!r}")
-    op = bollard_point(propeller, motor.torque_line(voltage_v), rho_kg_m3=rho_kg_m3)
+    op = bollard_point(
+        propeller, motor.torque_line(voltage_v), rho_kg_m3=rho_kg_m3, reynolds_correction=reynolds_correction
+    )
     current = float(motor.current_a(op.torque_mNm / 1000.0))
     return ElectricalPoint(
         voltage_v=float(voltage_v),
@@ -226,7 +240,104 @@ def bollard(
         power_w=current * float(voltage_v),
         reynolds=op.reynolds,
         warnings=op.warnings,
+        point=op,
     )
+
+
+def with_electrics(row: dict[str, Any], motor: DCMotor, voltage_v: float) -> dict[str, Any]:
+    """A bollard row (``thrust_gf``, ``torque_mNm``) with the model's electrics appended.
+
+    Adds ``voltage_v, current_a, power_w, thrust_gf_per_a, thrust_gf_per_w``
+    (current from the shaft torque, ``Q / K_t + I_0``; power ``V I``).
+
+    Examples
+    --------
+    >>> r = with_electrics({"thrust_gf": 50.0, "torque_mNm": 1.0}, DCMotor(5e-4, 1.5, 0.1), 4.0)
+    >>> r["current_a"], r["power_w"], r["thrust_gf_per_a"]
+    (2.1, 8.4, 23.80952380952381)
+    """
+    current = float(motor.current_a(row["torque_mNm"] / 1000.0))
+    power = current * voltage_v
+    return {
+        **row,
+        "voltage_v": float(voltage_v),
+        "current_a": current,
+        "power_w": power,
+        "thrust_gf_per_a": row["thrust_gf"] / current if current > 0 else math.nan,
+        "thrust_gf_per_w": row["thrust_gf"] / power if power > 0 else math.nan,
+    }
+
+
+def sweep(
+    diameters_mm: Any,
+    *,
+    motor: DCMotor,
+    voltage_v: float,
+    blades: tuple[int, ...] = (2, 3),
+    pitch_ratio: float = 0.6,
+    area_ratio: float = 0.40,
+    rho_kg_m3: float = RHO_WATER_KG_M3,
+    reynolds_correction: bool = False,
+) -> list[dict[str, Any]]:
+    """Thrust-vs-diameter rows (:func:`trackkit.propeller.sweep_rows`) at ``voltage_v``, with the electrics.
+
+    Examples
+    --------
+    >>> rows = sweep([20.0], motor=DCMotor.nominal(type("M", (), {"voltage_v": 3.7,
+    ...     "no_load_rpm": 45000.0, "stall_torque_mNm": 1.8})), voltage_v=3.7)
+    >>> [(r["blades"], round(r["thrust_gf"], 1), round(r["current_a"], 2)) for r in rows]
+    [(2, 76.7, 1.84), (3, 78.6, 1.85)]
+    """
+    rows = sweep_rows(
+        np.asarray(diameters_mm, dtype=float),
+        blades=blades,
+        pitch_ratio=pitch_ratio,
+        area_ratio=area_ratio,
+        motor=motor.torque_line(voltage_v),
+        rho_kg_m3=rho_kg_m3,
+        reynolds_correction=reynolds_correction,
+    )
+    return [with_electrics(r, motor, voltage_v) for r in rows]
+
+
+def advance_curves(
+    propeller: PropellerLike,
+    motor: DCMotor,
+    voltage_v: float,
+    advance_speed_m_s: Any,
+    duties: Sequence[float] = (1.0, 0.5, 0.24),
+    *,
+    rho_kg_m3: float = RHO_WATER_KG_M3,
+) -> dict[str, dict[str, np.ndarray]]:
+    """Thrust (gf) and current (A) against advance speed at each duty, on a stiff bus at ``voltage_v``.
+
+    The mean armature voltage is ``d V`` (PWM averaging); keys ``"duty 24%"``
+    etc., each ``{"thrust_gf", "current_a"}``.
+
+    Examples
+    --------
+    >>> from trackkit.config import Propeller
+    >>> c = advance_curves(Propeller(3, 20.0, 0.6, 0.4), DCMotor(5e-4, 1.5, 0.1), 4.8, [0.0, 1.0])
+    >>> list(c), bool(c["duty 100%"]["thrust_gf"][0] > c["duty 100%"]["thrust_gf"][1])
+    (['duty 100%', 'duty 50%', 'duty 24%'], True)
+    """
+    out = {}
+    for duty in duties:
+        sol = operating_points(propeller, motor, duty * voltage_v, advance_speed_m_s, rho_kg_m3=rho_kg_m3)
+        out[f"duty {duty:.0%}"] = {
+            "thrust_gf": sol["thrust_n"] / G_M_S2 * 1000,
+            "current_a": sol["current_a"],
+        }
+    return out
+
+
+def choose_motor(motor_config: Any, which: str) -> DCMotor:
+    """``"nominal"``: the paper's line as an ideal motor (:meth:`DCMotor.nominal`); ``"fitted"``: the fit."""
+    if which == "nominal":
+        return DCMotor.nominal(motor_config)
+    if which == "fitted":
+        return DCMotor.from_config(motor_config)
+    raise InputError(f"--motor: expected 'nominal' or 'fitted', found {which!r}")
 
 
 def operating_points(
@@ -242,7 +353,9 @@ def operating_points(
     Returns
     -------
     dict of ndarray
-        ``rpm, torque_nm, thrust_n, j, current_a`` (0 when the motor coasts).
+        ``rpm, torque_nm, thrust_n, j, current_a``. When the propeller freewheels
+        the current is ``(V − K_e ω) / R`` clipped to ``0..I_0`` (continuous at
+        the no-load speed; no reverse current).
 
     Examples
     --------
@@ -254,7 +367,14 @@ def operating_points(
     q0, slope = motor.line_coefficients(armature_voltage_v)
     sol = solve_line_points(advance_speed_m_s, q0, slope, propeller=propeller, rho_kg_m3=rho_kg_m3)
     powered = sol["torque_nm"] > 0
-    sol["current_a"] = np.where(powered, motor.current_a(sol["torque_nm"]), 0.0)
+    # freewheeling (flow faster than the no-load speed allows): the winding still draws
+    # (V - Ke w) / R, between 0 (no reverse current) and I0 (at the no-load speed): continuous
+    omega = sol["rpm"] * TWO_PI / 60.0
+    volts = np.broadcast_to(np.asarray(armature_voltage_v, dtype=float), omega.shape)
+    coasting = np.clip(
+        (volts - motor.kt_nm_per_a * omega) / motor.resistance_ohm, 0.0, motor.no_load_current_a
+    )
+    sol["current_a"] = np.where(powered, motor.current_a(sol["torque_nm"]), coasting)
     return sol
 
 
@@ -364,6 +484,10 @@ COPPER_30AWG_OHM_PER_M = 0.3386
 class Supply:
     """The supply, the tether's loop resistance, the bulk capacitor and the logic's load.
 
+    A laboratory supply is constant-voltage up to ``current_limit_a`` (None: no
+    limit), then constant-current: its voltage folds back (see the real
+    RCbenchmark 1520 log in tests/test_motor.py).
+
     Examples
     --------
     >>> s = Supply(voltage_v=16.0, tether_resistance_ohm=0.677, capacitor_uf=1000.0)
@@ -376,6 +500,7 @@ class Supply:
     capacitor_uf: float = 1000.0
     logic_power_w: float = 0.0
     pwm_hz: float = 20000.0
+    current_limit_a: float | None = None
 
     def __post_init__(self) -> None:
         if not (self.voltage_v > 0 and self.tether_resistance_ohm >= 0 and self.capacitor_uf > 0):
@@ -383,6 +508,8 @@ class Supply:
                 f"supply: expected voltage_v > 0, tether resistance >= 0, capacitor_uf > 0, found "
                 f"{self.voltage_v!r}, {self.tether_resistance_ohm!r}, {self.capacitor_uf!r}"
             )
+        if self.current_limit_a is not None and not self.current_limit_a > 0:
+            raise InputError(f"supply: expected a positive current_limit_a, found {self.current_limit_a!r}")
 
     @classmethod
     def from_robot(cls, robot: Any) -> Supply:
@@ -394,6 +521,7 @@ class Supply:
             capacitor_uf=s.capacitor_uf,
             logic_power_w=s.logic_power_w,
             pwm_hz=s.pwm_hz,
+            current_limit_a=s.current_limit_a,
         )
 
     @property
@@ -456,6 +584,8 @@ class DriveTable:
         self._nv, self._nva = n_voltage - 1, n_va - 1
         self._v_step = voltage_max_v / self._nv
         self._va_step = va_max_m_s / self._nva
+        self._inv_v = 1.0 / self._v_step
+        self._inv_va = 1.0 / self._va_step
 
     def _exact(self, voltage_v: float, va: float) -> tuple[float, float, float, float]:
         dv = 1e-3
@@ -473,22 +603,31 @@ class DriveTable:
         """
         if advance_speed_m_s > self.va_max_m_s:
             return self._exact(min(max(voltage_v, 0.0), self.voltage_max_v), advance_speed_m_s)
-        x = min(max(voltage_v, 0.0), self.voltage_max_v) / self._v_step
-        y = (advance_speed_m_s if advance_speed_m_s > 0.0 else 0.0) / self._va_step
+        x = voltage_v * self._inv_v if voltage_v > 0.0 else 0.0
         i = int(x)
         if i >= self._nv:
             i = self._nv - 1
+            if x > self._nv:
+                x = self._nv
+        y = advance_speed_m_s * self._inv_va if advance_speed_m_s > 0.0 else 0.0
         k = int(y)
         if k >= self._nva:
             k = self._nva - 1
-        fx, fy = x - i, y - k
-        t0, t1 = self._thrust[i], self._thrust[i + 1]
-        c0, c1 = self._current[i], self._current[i + 1]
-        ta = t0[k] + (t0[k + 1] - t0[k]) * fy
-        tb = t1[k] + (t1[k + 1] - t1[k]) * fy
-        ca = c0[k] + (c0[k + 1] - c0[k]) * fy
-        cb = c1[k] + (c1[k + 1] - c1[k]) * fy
-        inv = 1.0 / self._v_step
+        fx = x - i
+        fy = y - k
+        t0 = self._thrust[i]
+        t1 = self._thrust[i + 1]
+        c0 = self._current[i]
+        c1 = self._current[i + 1]
+        a = t0[k]
+        ta = a + (t0[k + 1] - a) * fy
+        a = t1[k]
+        tb = a + (t1[k + 1] - a) * fy
+        a = c0[k]
+        ca = a + (c0[k + 1] - a) * fy
+        a = c1[k]
+        cb = a + (c1[k + 1] - a) * fy
+        inv = self._inv_v
         return ta + (tb - ta) * fx, ca + (cb - ca) * fx, (tb - ta) * inv, (cb - ca) * inv
 
     def value(self, name: str, voltage_v: float, advance_speed_m_s: float) -> float:
@@ -530,56 +669,39 @@ class Bus:
         self.supply, self.table = supply, table
         self.voltage_v = supply.voltage_v
         self.currents_a: tuple[float, ...] = ()
+        self.current_limited = False
         self._tol, self._max_iter = tolerance_v, max_iter
 
     def thrusts_n(self, advance_speeds_m_s: Sequence[float], duties: Sequence[float]) -> tuple[float, ...]:
-        """Thrust (N) of each thruster at its advance speed and duty (0..1) on the shared bus.
+        """Thrust (N) of each of one or two thrusters at its advance speed and duty (0..1) on the bus.
 
         After the call, :attr:`voltage_v` is the bus voltage and :attr:`currents_a`
         the armature currents (the bus supplies ``d_k I_k`` to motor k).
         """
-        vs, rt = self.supply.voltage_v, self.supply.tether_resistance_ohm
-        p_logic = self.supply.logic_power_w
-        lookup = self.table.lookup
         pairs = [(float(va), float(d)) for va, d in zip(advance_speeds_m_s, duties, strict=True)]
-        v = self.voltage_v
-        points: list[tuple[float, float, float, float] | None] = []
-        for _ in range(self._max_iter):
-            load, dload = p_logic / v, -p_logic / (v * v)
-            points = []
-            for va, d in pairs:
-                p = lookup(d * v, va) if d > 0.0 else None
-                if p is not None:
-                    load += d * p[1]
-                    dload += d * d * p[3]
-                points.append(p)
-            step = (v - vs + rt * load) / (1.0 + rt * dload)
-            v -= step
-            if -self._tol < step < self._tol:
-                break
-        # the last step is below the tolerance: correct each point linearly instead of a new lookup
-        thrusts, currents = [], []
-        for (_, d), p in zip(pairs, points, strict=True):
-            if p is None:
-                thrusts.append(0.0)
-                currents.append(0.0)
-            else:
-                thrusts.append(p[0] - p[2] * d * step)
-                currents.append(p[1] - p[3] * d * step)
-        self.voltage_v = v
-        self.currents_a = tuple(currents)
-        return tuple(thrusts)
+        if not 1 <= len(pairs) <= 2:
+            raise InputError(f"bus: expected one or two thrusters, found {len(pairs)}")
+        if len(pairs) == 1:
+            top = self.pair_n(pairs[0][0], pairs[0][1], 0.0, 0.0)[0]
+            self.currents_a = self.currents_a[:1]
+            return (top,)
+        return self.pair_n(pairs[0][0], pairs[0][1], pairs[1][0], pairs[1][1])
 
     def pair_n(self, va_top: float, d_top: float, va_bot: float, d_bot: float) -> tuple[float, float]:
-        """:meth:`thrusts_n` for the two thrusters, unrolled (the simulator's call, twice cheaper)."""
-        vs, rt = self.supply.voltage_v, self.supply.tether_resistance_ohm
-        p_logic = self.supply.logic_power_w
+        """Thrust (N) of the two thrusters on the shared bus (the simulator's call, once per physics step).
+
+        Newton on ``V − V_s + R_t load(V) = 0`` (constant voltage); when the
+        load then exceeds the supply's ``current_limit_a``, Newton on
+        ``load(V) = I_lim`` (constant current: the supply's voltage folds back).
+        """
+        supply = self.supply
+        vs, rt, p_logic = supply.voltage_v, supply.tether_resistance_ohm, supply.logic_power_w
         lookup = self.table.lookup
-        v = self.voltage_v
         tol = self._tol
         p1 = p2 = (0.0, 0.0, 0.0, 0.0)
-        step = 0.0
-        for _ in range(self._max_iter):
+
+        def evaluate(v: float) -> tuple[float, float]:
+            nonlocal p1, p2
             load, dload = p_logic / v, -p_logic / (v * v)
             if d_top > 0.0:
                 p1 = lookup(d_top * v, va_top)
@@ -589,11 +711,29 @@ class Bus:
                 p2 = lookup(d_bot * v, va_bot)
                 load += d_bot * p2[1]
                 dload += d_bot * d_bot * p2[3]
+            return load, dload
+
+        v = self.voltage_v
+        step = 0.0
+        load = 0.0
+        for _ in range(self._max_iter):
+            load, dload = evaluate(v)
             step = (v - vs + rt * load) / (1.0 + rt * dload)
             v -= step
             if -tol < step < tol:
                 break
+        limit = supply.current_limit_a
+        self.current_limited = limit is not None and load > limit
+        if self.current_limited:
+            for _ in range(self._max_iter):
+                load, dload = evaluate(v)
+                step = (load - limit) / dload if dload > 1e-9 else 0.0
+                step = min(step, 0.5 * v)  # keep the bus positive
+                v -= step
+                if -tol < step < tol:
+                    break
         self.voltage_v = v
+        # the last step is below the tolerance: correct each point linearly instead of a new lookup
         t1 = p1[0] - p1[2] * d_top * step if d_top > 0.0 else 0.0
         t2 = p2[0] - p2[2] * d_bot * step if d_bot > 0.0 else 0.0
         i1 = p1[1] - p1[3] * d_top * step if d_top > 0.0 else 0.0
@@ -653,10 +793,14 @@ __all__ = [
     "MotorFit",
     "Supply",
     "TorqueLine",
+    "advance_curves",
     "bollard",
+    "choose_motor",
     "drive_table",
     "fit_motor",
     "operating_points",
     "robot_drive",
     "shaft_from_thrust",
+    "sweep",
+    "with_electrics",
 ]
