@@ -100,7 +100,7 @@ def tap_excursions_deg(result: SimResult, phase: str = "HOLD", window_s: float =
 RECT_HULL = {"hydro.cd": [0.9, 1.0, 1.15, 1.3]}
 #: the ±10 % steps of each row's sensitivity columns
 SENSITIVITY = (("thrust", "hydro.thrust_scale"), ("drag", "hydro.drag_scale"))
-SENSITIVITY_TAGS = ("thrust_-10", "thrust_+10", "drag_-10", "drag_+10")
+SENSITIVITY_TAGS = ("thrust_-10", "thrust_+10", "drag_-10", "drag_+10", "tether_off")
 #: (key, figure, published, low, high, target text, point and instant, protocol) of the issue's targets
 TARGETS = (
     ("cruise_speed_bl_s", "free-swimming speed at 24 % (BL/s)", "4-6", 4.0, 6.0, "4-6",
@@ -186,7 +186,8 @@ def paper_table(
         (``prediction``: no parameter fitted to it; ``calibration``; ``reference``)
         and, for the target rows, ``sensitivity``: the value with thrust and drag
         at ×0.9 and ×1.1 (``thrust_-10``, ``thrust_+10``, ``drag_-10``,
-        ``drag_+10``); the leap rows add ``monotonic_in_thrust``. Also
+        ``drag_+10``) and with the tether off (``tether_off``); the leap rows add
+        ``monotonic_in_thrust``. Also
         ``rows_text`` (formatted), ``details`` (per-run metrics, the drag build-up)
         and ``notes`` (the remaining gaps and why).
 
@@ -235,6 +236,8 @@ def paper_table(
             for factor, tag in ((0.9, "-10"), (1.1, "+10")):
                 values, _ = headline_figures(lambda n, c, e, key=key, f=factor: run(n, c, {**e, key: f}))
                 sens[f"{label}_{tag}"] = values
+        # and without the tether (the free robot): how much of each figure the tether model carries
+        sens["tether_off"], _ = headline_figures(lambda n, c, e: run(n, c, {**e, "tether.enabled": False}))
     for key, figure, published, lo, hi, target, point, protocol in TARGETS:
         value = figures[key]
         if isinstance(published, str):
@@ -388,7 +391,7 @@ def paper_table(
             "diff %": "" if r["pct_diff"] != r["pct_diff"] else f"{r['pct_diff']:+.0f}",
             "target": r["target"],
             "ok": "yes" if r["within_target"] else "no",
-            "T-10/T+10/D-10/D+10": (
+            "T-10/T+10/D-10/D+10/no tether": (
                 "/".join(f"{r['sensitivity'][t]:.3g}" for t in SENSITIVITY_TAGS) if "sensitivity" in r else ""
             ),
             "kind": r["kind"],

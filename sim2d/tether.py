@@ -3,17 +3,19 @@
 The paper's robot is powered over a 1 m, 30 AWG twisted pair, and every run it
 reports was tethered. The model (parameters in ``[tether]`` of the robot TOML):
 
-* the tether is a **straight line** of length ``L`` from the tail point, at a
-  lab-frame angle ``a`` (direction from the tail toward its far end), starting
-  straight behind the body;
-* its far part **slides along itself** (a cable's normal drag is ~50× its
-  tangential drag, so the far end moves along the line): when the tail moves
-  across the line at ``v_n`` the line turns about its far end, ``ȧ = −v_n / L_w``;
-* **tangential skin friction** on the whole wetted surface,
-  ``F_t = −½ ρ C_t (P L_w) |v_t| v_t`` (``P`` the pair's wetted perimeter);
-* **normal cross-flow** on the line swept about its far end (element at fraction
-  ``σ`` moves at ``σ v_n``): the moment balance about the far end leaves
-  ``F_n = −½ ρ C_n d L_w |v_n| v_n / 4`` at the tail;
+* the tether leaves the tail at a lab-frame angle ``a`` (direction from the tail
+  toward its far end), starting straight behind the body, and is **flexible**:
+  its normal drag per length is ~20× its tangential (``C_n d`` against
+  ``C_t P``), so beyond a short **bend length** it follows the tail's path and
+  moves along itself. The bend length is the radius at which the tension from
+  the skin friction of the wetted length ``L_w`` balances a cross-flow load,
+  ``ℓ = C_t P L_w / (C_n d)`` (5.2 cm for the 1 m pair; at most ``L_w``);
+* **tangential skin friction** on the whole wetted surface, the tension at the
+  tail: ``F_t = −½ ρ C_t (P L_w) |v_t| v_t`` (``P`` the pair's wetted perimeter);
+* **normal cross-flow** on the near segment: when the tail moves across the line
+  at ``v_n`` the segment turns about its far end, ``ȧ = −v_n / ℓ`` (element at
+  fraction ``σ`` moving at ``σ v_n``), and the moment balance about that end
+  leaves ``F_n = −½ ρ C_n d ℓ |v_n| v_n / 4`` at the tail;
 * the part above the water (tail higher than the surface) hangs from the tail:
   ``w_air · z_tail`` downward, the wetted length ``L_w = L − z_tail``; the in-water
   weight ``w_water`` per metre acts at the tail too (0 by default: the robot's
@@ -21,9 +23,12 @@ reports was tethered. The model (parameters in ``[tether]`` of the robot TOML):
 
 Swimming straight the line trails behind and only the skin friction acts
 (≈ ``C_t P L = 63 mm²`` of ``Cd·A``, a third of the robot's total); turning or
-pitching up sweeps it and adds the cross-flow term. Not modelled: the tether's
-inertia and added mass, its catenary, the slack and the part in air above the
-water near the supply, and any pull from the supply end.
+pitching up sweeps the near segment and adds the cross-flow term. A stiff line
+turning about its far end 1 m away (``ℓ = L``) would instead resist a pitch-up
+with tens of gf and cut the simulated leap from 2.6 to 1.7 BL; the bend length
+is what a limp twisted pair does. Not modelled: the tether's inertia and added
+mass, its catenary, the slack and the part in air above the water near the
+supply, and any pull from the supply end.
 """
 
 from __future__ import annotations
@@ -63,6 +68,9 @@ class TetherDrag:
         self.length_m = tether.length_m
         self.k_tangential = 0.5 * rho * tether.cf_tangential * tether.wetted_perimeter_mm * 1e-3 * scale
         self.k_normal = 0.5 * rho * tether.cd_normal * tether.diameter_mm * 1e-3 / 4.0 * scale
+        # bend length per metre of wetted tether: C_t P / (C_n d)
+        normal = tether.cd_normal * tether.diameter_mm
+        self.bend_per_m = tether.cf_tangential * tether.wetted_perimeter_mm / normal if normal > 0 else 1.0
         self.w_air_n_m = tether.weight_air_g_per_m * 1e-3 * G_M_S2
         self.w_water_n_m = tether.weight_water_g_per_m * 1e-3 * G_M_S2
         self.angle_rad = pitch_rad + math.pi
@@ -77,10 +85,13 @@ class TetherDrag:
         c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
         vt = vx_m_s * c + vz_m_s * s
         vn = -vx_m_s * s + vz_m_s * c
+        bend = self.bend_per_m * wet if self.bend_per_m < 1.0 else wet
         ft = -self.k_tangential * wet * abs(vt) * vt
-        fn = -self.k_normal * wet * abs(vn) * vn
+        fn = -self.k_normal * bend * abs(vn) * vn
         fx = ft * c - fn * s
         fz = ft * s + fn * c - self.w_air_n_m * air - self.w_water_n_m * wet
-        if wet > 1e-3:
-            self.angle_rad -= vn * dt_s / wet
+        if bend > 1e-4:
+            step = vn * dt_s / bend
+            # the segment cannot turn past the motion it follows (stiff for dt v_n > bend)
+            self.angle_rad -= step if -0.5 < step < 0.5 else (0.5 if step > 0 else -0.5)
         return fx, fz

@@ -52,15 +52,22 @@ def test_tether_trailing_straight_is_skin_friction_only():
     assert tether.angle_rad == pytest.approx(math.pi)
 
 
-def test_tether_swept_sideways_adds_cross_flow_and_turns_about_its_far_end():
+def test_tether_swept_sideways_adds_cross_flow_on_its_bend_length_and_realigns():
     robot = load_robot()
     t = robot.tether
     tether = TetherDrag(robot, 0.0)  # line along -x from the tail
-    fx, fz = tether.force(-0.2, 0.0, 0.5, 0.001)  # tail moving straight up across the line
-    k_n = 0.5 * robot.hydro.rho_water_kg_m3 * t.cd_normal * t.diameter_mm * 1e-3 * t.length_m / 4
-    assert fz == pytest.approx(-k_n * 0.5**2, rel=1e-12) and abs(fx) < 1e-15
-    # the line turns toward trailing the new motion (down-stream of the tail): its angle grows past pi
-    assert tether.angle_rad - math.pi == pytest.approx(0.5 * 0.001 / t.length_m, rel=1e-12)
+    fx, fz = tether.force(-0.2, 0.0, 0.5, 0.0001)  # tail moving straight up across the line
+    # a limp pair: only the near segment of the bend length C_t P L / (C_n d) (5.2 cm) is swept
+    bend_m = t.cf_tangential * t.wetted_perimeter_mm * t.length_m / (t.cd_normal * t.diameter_mm)
+    assert bend_m == pytest.approx(0.0523, abs=1e-3)
+    k_n = 0.5 * robot.hydro.rho_water_kg_m3 * t.cd_normal * t.diameter_mm * 1e-3 * bend_m / 4
+    assert fz == pytest.approx(-k_n * 0.5**2, rel=1e-9) and abs(fx) < 1e-15
+    # the segment turns toward trailing the new motion (down-stream of the tail): its angle grows past pi
+    assert tether.angle_rad - math.pi == pytest.approx(0.5 * 0.0001 / bend_m, rel=1e-9)
+    # held sideways motion: it ends up trailing the motion (pointing down), and the cross-flow vanishes
+    for _ in range(2000):
+        fx, fz = tether.force(-0.2, 0.0, 0.5, 0.0005)
+    assert tether.angle_rad == pytest.approx(1.5 * math.pi, abs=1e-3) and abs(fx) < 1e-3 * abs(fz)
 
 
 def test_tether_part_above_the_water_hangs_from_the_tail():

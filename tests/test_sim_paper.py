@@ -39,7 +39,7 @@ def test_target_rows_carry_their_sensitivity_to_thrust_and_drag(table):
     rows = {r["key"]: r for r in table["rows"]}
     for key in TARGET_KEYS:
         sens = rows[key]["sensitivity"]
-        assert set(sens) == {"thrust_-10", "thrust_+10", "drag_-10", "drag_+10"}
+        assert set(sens) == {"thrust_-10", "thrust_+10", "drag_-10", "drag_+10", "tether_off"}
         assert all(v == v for v in sens.values())  # finite: every perturbed run reached its figure
     for key in ("cruise_speed_bl_s", "top_speed_bl_s", "field_exit_bl"):
         sens, value = rows[key]["sensitivity"], rows[key]["simulated"]
@@ -51,6 +51,8 @@ def test_target_rows_carry_their_sensitivity_to_thrust_and_drag(table):
         assert r["monotonic_in_thrust"] == (lo < r["simulated"] < hi)
         inside = abs(r["simulated"] / r["published"] - 1) <= 0.2
         assert r["within_target"] == (r["monotonic_in_thrust"] and inside)
+    # the tether's drag slows the cruise; the free robot swims faster
+    assert rows["cruise_speed_bl_s"]["sensitivity"]["tether_off"] > rows["cruise_speed_bl_s"]["simulated"]
     # the earlier rectangular hull (cuboid Cd) swims slower than the current one at the same duty
     assert rows["cruise_speed_bl_s"]["simulated"] < rows["cruise_speed_bl_s_current_hull"]["simulated"]
 
