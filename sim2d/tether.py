@@ -4,12 +4,18 @@ The paper's robot is powered over a 1 m, 30 AWG twisted pair, and every run it
 reports was tethered. The model (parameters in ``[tether]`` of the robot TOML):
 
 * the tether leaves the tail at a lab-frame angle ``a`` (direction from the tail
-  toward its far end), starting straight behind the body, and is **flexible**:
-  its normal drag per length is ~20× its tangential (``C_n d`` against
-  ``C_t P``), so beyond a short **bend length** it follows the tail's path and
-  moves along itself. The bend length is the radius at which the tension from
-  the skin friction of the wetted length ``L_w`` balances a cross-flow load,
-  ``ℓ = C_t P L_w / (C_n d)`` (5.2 cm for the 1 m pair; at most ``L_w``);
+  toward its far end), starting straight behind the body. Its normal drag per
+  length is ~20× its tangential (``C_n d`` against ``C_t P``), so its far part
+  moves along itself; the segment of **bend length** ``ℓ`` next to the tail is
+  what the tail sweeps sideways. Default (``bend_length_m`` unset): the whole
+  wetted length, a straight line turning about its far end (a stiff limit). A
+  limp pair bends within the radius at which the skin-friction tension balances
+  a cross-flow load, ``ℓ = C_t P L_w / (C_n d)`` = 5.2 cm (``bend_length_m =
+  0.052``): that limit makes the whole wetted length slide at the tail's speed
+  as soon as the segment has turned, also during a pitch-up's tail swing, which
+  over-counts the friction of a far cable that a 0.3 s transient cannot set
+  moving (the pitch-up to 90° then takes 1.0 s instead of 0.6 s); a cable model
+  with inertia would sit between the two;
 * **tangential skin friction** on the whole wetted surface, the tension at the
   tail: ``F_t = −½ ρ C_t (P L_w) |v_t| v_t`` (``P`` the pair's wetted perimeter);
 * **normal cross-flow** on the near segment: when the tail moves across the line
@@ -23,10 +29,9 @@ reports was tethered. The model (parameters in ``[tether]`` of the robot TOML):
 
 Swimming straight the line trails behind and only the skin friction acts
 (≈ ``C_t P L = 63 mm²`` of ``Cd·A``, a third of the robot's total); turning or
-pitching up sweeps the near segment and adds the cross-flow term. A stiff line
-turning about its far end 1 m away (``ℓ = L``) would instead resist a pitch-up
-with tens of gf and cut the simulated leap from 2.6 to 1.7 BL; the bend length
-is what a limp twisted pair does. Not modelled: the tether's inertia and added
+pitching up sweeps the line and adds the cross-flow term. Either limit cuts the
+simulated leap apex from 2.6 BL (no tether) to 1.65-1.72 BL: the wetted pair is
+pulled through the water during the whole flight. Not modelled: the tether's inertia and added
 mass, its catenary, the slack and the part in air above the water near the
 supply, and any pull from the supply end.
 """
@@ -68,9 +73,7 @@ class TetherDrag:
         self.length_m = tether.length_m
         self.k_tangential = 0.5 * rho * tether.cf_tangential * tether.wetted_perimeter_mm * 1e-3 * scale
         self.k_normal = 0.5 * rho * tether.cd_normal * tether.diameter_mm * 1e-3 / 4.0 * scale
-        # bend length per metre of wetted tether: C_t P / (C_n d)
-        normal = tether.cd_normal * tether.diameter_mm
-        self.bend_per_m = tether.cf_tangential * tether.wetted_perimeter_mm / normal if normal > 0 else 1.0
+        self.bend_m = tether.bend_length_m  # None: the whole wetted length
         self.w_air_n_m = tether.weight_air_g_per_m * 1e-3 * G_M_S2
         self.w_water_n_m = tether.weight_water_g_per_m * 1e-3 * G_M_S2
         self.angle_rad = pitch_rad + math.pi
@@ -85,7 +88,7 @@ class TetherDrag:
         c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
         vt = vx_m_s * c + vz_m_s * s
         vn = -vx_m_s * s + vz_m_s * c
-        bend = self.bend_per_m * wet if self.bend_per_m < 1.0 else wet
+        bend = wet if self.bend_m is None or self.bend_m > wet else self.bend_m
         ft = -self.k_tangential * wet * abs(vt) * vt
         fn = -self.k_normal * bend * abs(vn) * vn
         fx = ft * c - fn * s

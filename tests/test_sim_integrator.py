@@ -52,20 +52,20 @@ def test_tether_trailing_straight_is_skin_friction_only():
     assert tether.angle_rad == pytest.approx(math.pi)
 
 
-def test_tether_swept_sideways_adds_cross_flow_on_its_bend_length_and_realigns():
-    robot = load_robot()
+@pytest.mark.parametrize("bend_m", [None, 0.052])
+def test_tether_swept_sideways_adds_cross_flow_on_its_bend_length_and_realigns(bend_m):
+    robot = load_robot(overrides={"tether.bend_length_m": bend_m} if bend_m else None)
     t = robot.tether
     tether = TetherDrag(robot, 0.0)  # line along -x from the tail
     fx, fz = tether.force(-0.2, 0.0, 0.5, 0.0001)  # tail moving straight up across the line
-    # a limp pair: only the near segment of the bend length C_t P L / (C_n d) (5.2 cm) is swept
-    bend_m = t.cf_tangential * t.wetted_perimeter_mm * t.length_m / (t.cd_normal * t.diameter_mm)
-    assert bend_m == pytest.approx(0.0523, abs=1e-3)
-    k_n = 0.5 * robot.hydro.rho_water_kg_m3 * t.cd_normal * t.diameter_mm * 1e-3 * bend_m / 4
+    # the swept segment: the whole line (stiff, default) or the limp pair's bend length
+    seg = t.length_m if bend_m is None else bend_m
+    k_n = 0.5 * robot.hydro.rho_water_kg_m3 * t.cd_normal * t.diameter_mm * 1e-3 * seg / 4
     assert fz == pytest.approx(-k_n * 0.5**2, rel=1e-9) and abs(fx) < 1e-15
     # the segment turns toward trailing the new motion (down-stream of the tail): its angle grows past pi
-    assert tether.angle_rad - math.pi == pytest.approx(0.5 * 0.0001 / bend_m, rel=1e-9)
+    assert tether.angle_rad - math.pi == pytest.approx(0.5 * 0.0001 / seg, rel=1e-9)
     # held sideways motion: it ends up trailing the motion (pointing down), and the cross-flow vanishes
-    for _ in range(2000):
+    for _ in range(int(40 * seg / 0.0005 / 0.5)):
         fx, fz = tether.force(-0.2, 0.0, 0.5, 0.0005)
     assert tether.angle_rad == pytest.approx(1.5 * math.pi, abs=1e-3) and abs(fx) < 1e-3 * abs(fz)
 

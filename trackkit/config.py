@@ -258,6 +258,8 @@ class Tether:
     on ``diameter_mm`` where the line is swept sideways; the part above the water
     hangs from the tail with ``weight_air_g_per_m``. ``weight_water_g_per_m`` is
     the in-water weight carried by the tail (0: trimmed into the robot's buoyancy).
+    ``bend_length_m``: the segment the tail sweeps sideways (None: the whole
+    wetted length, a stiff line; 0.052: a limp pair, :mod:`sim2d.tether`).
     ``enabled = false`` (``--set tether.enabled=false``) gives the free robot
     (no drag; the electrics still count ``conductors`` × ``length_m`` ×
     ``resistance_ohm_per_m`` of loop resistance, :mod:`trackkit.motor`).
@@ -273,6 +275,7 @@ class Tether:
     cd_normal: float = 1.2
     weight_air_g_per_m: float = 1.3
     weight_water_g_per_m: float = 0.0
+    bend_length_m: float | None = None
 
     def check(self) -> str | None:
         sizes = (self.length_m, self.diameter_mm, self.wetted_perimeter_mm)
