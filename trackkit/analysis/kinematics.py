@@ -16,6 +16,9 @@ means the same thing whatever made the trial:
 
 The window and order used are returned by :func:`smoother_info` and written into
 the trial metadata (``extra["smoother"]``) by :func:`add_kinematics`.
+:meth:`Smoother.from_ms` sets the window in time instead (the largest odd number
+of samples spanning no more than it, never fewer than the fit needs), so a metric
+means the same thing at 30 fps, 100 Hz or 240 fps; the leap's exit speed uses it.
 """
 
 from __future__ import annotations
@@ -60,6 +63,27 @@ class Smoother:
             raise InputError(
                 f"smoother: expected 1 <= polyorder < window ({self.window}), found {self.polyorder}"
             )
+
+    @classmethod
+    def from_ms(cls, window_ms: float, rate_hz: float, polyorder: int = DEFAULT_POLYORDER) -> Smoother:
+        """The smoother whose window is set in time: the largest odd sample count spanning no more.
+
+        ``window_samples / rate_hz <= window_ms``, but at least ``polyorder + 2``
+        (rounded up to odd) samples, the fewest a local fit of that degree can smooth.
+
+        Examples
+        --------
+        >>> Smoother.from_ms(50.0, 100.0).window, Smoother.from_ms(50.0, 240.0).window
+        (5, 11)
+        """
+        if not window_ms > 0 or not rate_hz > 0:
+            raise InputError(
+                f"smoother: expected a positive window (ms) and sample rate, found {window_ms}, {rate_hz}"
+            )
+        n = int(np.floor(window_ms * 1e-3 * rate_hz + 1e-9))
+        n = n if n % 2 else n - 1
+        least = polyorder + 2 + (polyorder % 2 == 0)
+        return cls(window=max(n, least), polyorder=polyorder)
 
     def info(self, rate_hz: float | None = None) -> dict:
         """The settings as a dict for metadata and metric definitions."""
@@ -143,7 +167,8 @@ def _local_fit(t: np.ndarray, y: np.ndarray, window: int, order: int, deriv: int
     return out
 
 
-def _rate(trial: Trial) -> float | None:
+def sample_rate_hz(trial: Trial) -> float | None:
+    """The trial's frame rate (``meta.fps``), else samples per second over its span; None if unknown."""
     if trial.meta.fps:
         return float(trial.meta.fps)
     t = trial.t_s
@@ -236,7 +261,7 @@ def add_kinematics(
     for c in keep:
         data[c] = kin[c].to_numpy()
     extra = dict(trial.meta.extra)
-    extra["smoother"] = sm.info(_rate(trial))
+    extra["smoother"] = sm.info(sample_rate_hz(trial))
     meta = TrialMeta(**{**trial.meta.to_dict(), "extra": extra})
     if body_length_mm and not meta.body_length_mm:
         meta.body_length_mm = body_length_mm
