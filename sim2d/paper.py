@@ -38,14 +38,19 @@ point and the instant its figure refers to:
   every speed), then the same run with the estimate's assumptions and the
   effects added one at a time (added mass, thrust vs advance ratio,
   ventilation): what separates 4 BL from 2.8 BL.
-* **Free-swimming speed at 24 %** (``sine_free``): peak body-centre speed over
-  the SINE phase against the published 4–6 BL/s (measured with the earlier
-  rectangular hull, so a reference, not scored).
+* **Free-swimming speed at 24 %** (``cruise_speed_bl_s``, ``sine_free``): peak
+  body-centre speed over the SINE phase against the published 4–6 BL/s, which
+  the paper measured with its earlier rectangular hull: simulated with that
+  hull's drag taken as the paper's CFD of the equivalent cuboid
+  (:data:`RECT_HULL`); the current hull's speed is a reference row.
+* **Top speed** (``top_speed_bl_s``, ``cruise/full``): mean body-centre speed
+  over the last 0.5 s of 3 s level swimming at full duty.
 
-Rows are ``prediction`` (scored against ±25 %), ``calibration`` (the tap
-impulse) or ``reference``. ``details["sensitivity"]`` gives the leap apex and
-length and the field exit height with each of the three fit scale factors
-(thrust, drag, added mass) at 0.8 and 1.2.
+Every row has a stable ``key``, ``target`` and ``within_target``; kinds are
+``prediction`` (no parameter fitted to it), ``calibration`` (the tap impulse)
+or ``reference``. The issue's target rows (:data:`TARGETS`) come first and carry
+``sensitivity``: their value with thrust and drag at ×0.9 and ×1.1 and with the
+tether off; the leap rows also ``monotonic_in_thrust``.
 """
 
 from __future__ import annotations
