@@ -308,7 +308,9 @@ def test_simulated_leap_g_from_the_fully_airborne_samples(z0_mm):
     from sim2d.sweep import load_run
     from trackkit.analysis.leap import side_metrics
 
-    protocol, robot = load_run("leap", sets={"initial.z_mm": z0_mm})
+    # tether off: the tethered robot drags its wetted pair through the flight (apparent g ~9.6), and
+    # this checks the definition against a ballistic truth
+    protocol, robot = load_run("leap", sets={"initial.z_mm": z0_mm, "tether.enabled": False})
     res = simulate(protocol, robot)
     m, d = res.metrics, res.track.data
     # the centre-crossing fit read 9.745 at -120 mm; the sim's gravity is 9.80665 (small air drag)
@@ -326,7 +328,9 @@ def test_simulated_leap_g_from_the_fully_airborne_samples(z0_mm):
     old = side_metrics(res.track, body_length_mm=65.0, exit_window_ms=90.0)
     assert old["exit_window_ms"] == pytest.approx(90.0)
     err_new, err_old = (abs(x["exit_speed_m_s"] - true) / true for x in (m, old))
-    assert err_new < 0.02 and err_new < 0.7 * err_old  # -120 mm: -1.8 % vs -3.0 %
+    # -120 mm: 0.65 % vs 0.70 %, -220 mm: 0.29 % vs 0.44 % since the phases switch at the interpolated
+    # events (before: -1.8 % vs -3.0 %, when the thrust cut-off sat on a loop tick)
+    assert err_new < 0.02 and err_new < err_old
 
 
 # ----------------------------------------------------------------------------- the commands' keys
