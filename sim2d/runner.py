@@ -273,7 +273,9 @@ def simulate(
                     if ov > 0:
                         torque += tap_nm * ov / h
                 world.tap_torque_nm = torque
-            switching = switch is not None and switch[0] < ts + h - 1e-12 and i_phase + 1 < len(phases)
+            # a switch at the end of the tick (a duration on the tick grid) takes effect there: the
+            # next tick's firmware step already runs the new phase
+            switching = switch is not None and switch[0] <= ts + h + 1e-9 and i_phase + 1 < len(phases)
             if switching:
                 nxt = phases[i_phase + 1]
                 preview = copy.copy(before).step(t, raw, **command(nxt, 0.0, est))

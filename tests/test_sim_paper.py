@@ -82,8 +82,12 @@ def test_reach_time_matches_the_estimate_trace():
     tel = res.telemetry
     t = tel["t_ms"].to_numpy() / 1000
     k = int(math.ceil((1.0 + reach) * 100 - 1e-9))  # the first sample at or after the interpolated entry
-    assert abs(tel["pitch_est"].iloc[k] - 30.0) <= 0.05 * 30 + 1e-9
-    assert (abs(tel["pitch_est"][(t >= 1.0) & (t < 1.0 + reach - 1e-9)] - 30.0) > 0.05 * 29.5).all()
+    # the band is 5 % of the step from the mean estimate over the 0.3 s before it (y0 ~ -1 deg with the
+    # tether's pull on the tail, so not 5 % of 30)
+    y0 = float(tel["pitch_est"][(t >= 0.7 - 1e-9) & (t < 1.0 - 1e-9)].mean())
+    band = 0.05 * abs(30.0 - y0)
+    assert abs(tel["pitch_est"].iloc[k] - 30.0) <= band + 1e-9
+    assert (abs(tel["pitch_est"][(t >= 1.0) & (t < 1.0 + reach - 1e-9)] - 30.0) > band).all()
 
 
 def test_paper_files_and_protocol_overrides_rejected(tmp_path, table):
