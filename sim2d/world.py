@@ -65,9 +65,9 @@ from sim2d.hull import effective_thickness_mm, pitch_inertia_kg_m2, submergence_
 from sim2d.tether import TetherDrag
 from sim2d.thrusters import ThrustSource
 from trackkit.config import Robot
+from trackkit.constants import G_M_S2
 from trackkit.errors import InputError
 
-G_M_S2 = 9.80665
 _DEG = 180.0 / math.pi
 # state check per step: a non-finite or runaway state stops the run (InputError)
 _RUNAWAY_M_S = 100.0

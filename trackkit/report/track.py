@@ -18,6 +18,7 @@ import numpy as np
 
 from trackkit.analysis import leap, swim
 from trackkit.atomic import atomic_path, write_json
+from trackkit.bundled import bundled_path
 from trackkit.report.tables import markdown_table
 from trackkit.trial import write_trial
 
@@ -136,7 +137,7 @@ def write_overlay(result, video: str | Path, path: str | Path, robot=None) -> Pa
                     break
                 if writer is None:
                     writer = cv2.VideoWriter(
-                        str(tmp), cv2.VideoWriter_fourcc(*code), fps, (img.shape[1], img.shape[0])
+                        str(tmp), cv2.VideoWriter.fourcc(*code), fps, (img.shape[1], img.shape[0])
                     )
                 if k in d.index and d.at[k, "flag"] != "lost":
                     x, y, a = (
@@ -218,7 +219,7 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     from trackkit.vision.track import TrackOptions, track_video
 
     robot = load_robot(robot_path)
-    here = Path(__file__).resolve().parents[2] / "datasets" / "video"
+    here = bundled_path("datasets", "video")
     md, console, summary, files = [], [], {}, []
     for name in ("side_leap", "top_turn"):
         video = here / f"{name}.mp4"
