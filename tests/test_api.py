@@ -100,7 +100,9 @@ def test_simulate_routes_set_keys_like_the_cli_and_is_deterministic():
     assert weak.run.robot.hydro.thrust_scale == 0.7  # a robot key
     assert weak.run.protocol.initial.z_mm == -100.0  # a protocol key
     assert weak.track.data["z_mm"].iloc[0] == pytest.approx(-100.0, abs=1.0)
-    assert weak.metrics["leap_height_bl"] < 0.6 * base.metrics["leap_height_bl"]
+    # 30 % less thrust leaps lower: 0.69x the apex now that the leap is monotonic in thrust (the 0.6
+    # margin was the old, ill-conditioned leap's)
+    assert weak.metrics["leap_height_bl"] < 0.8 * base.metrics["leap_height_bl"]
     assert set(base.to_dict()) == {"protocol", "metrics", "events", "truth"}
 
 
