@@ -156,20 +156,6 @@ class Supply:
 
 
 @dataclass(frozen=True)
-class Tether:
-    """The tether: length and conductors (electrical: the loop resistance)."""
-
-    length_m: float = 1.0
-    conductors: int = 2
-    resistance_ohm_per_m: float = 0.3386
-
-    def check(self) -> str | None:
-        if self.length_m < 0 or self.conductors < 1 or self.resistance_ohm_per_m < 0:
-            return "expected length_m >= 0, conductors >= 1 and resistance_ohm_per_m >= 0"
-        return None
-
-
-@dataclass(frozen=True)
 class Propeller:
     """Wageningen B-series propeller parameters."""
 
@@ -285,6 +271,62 @@ class Controller:
 
 
 @dataclass(frozen=True)
+class Appendage:
+    """One item of the drag build-up: ``Cd`` on its reference ``area_mm2``, and where the numbers come from.
+
+    Its drag ``½ ρ Cd A |v|²`` adds to the hull's (the paper's CFD excludes the
+    rudder and propellers); ``source`` names the textbook, figure or measurement.
+    """
+
+    area_mm2: float
+    cd: float
+    source: str = ""
+
+    def check(self) -> str | None:
+        if self.area_mm2 < 0 or self.cd < 0:
+            return f"expected non-negative area_mm2 and cd, found {self.area_mm2}, {self.cd}"
+        return None
+
+
+@dataclass(frozen=True)
+class Tether:
+    """The power tether trailing from the tail (drag and airborne weight; see :mod:`sim2d.tether`).
+
+    A straight line of ``length_m`` pulled from the tail whose far part slides
+    along itself: tangential skin friction ``cf_tangential`` on the wetted surface
+    (``wetted_perimeter_mm`` × wetted length) and normal cross-flow ``cd_normal``
+    on ``diameter_mm`` where the line is swept sideways; the part above the water
+    hangs from the tail with ``weight_air_g_per_m``. ``weight_water_g_per_m`` is
+    the in-water weight carried by the tail (0: trimmed into the robot's buoyancy).
+    ``bend_length_m``: the segment the tail sweeps sideways (None: the whole
+    wetted length, a stiff line; 0.052: a limp pair, :mod:`sim2d.tether`).
+    ``enabled = false`` (``--set tether.enabled=false``) gives the free robot
+    (no drag; the electrics still count ``conductors`` × ``length_m`` ×
+    ``resistance_ohm_per_m`` of loop resistance, :mod:`trackkit.motor`).
+    """
+
+    enabled: bool = True
+    length_m: float = 1.0
+    conductors: int = 2
+    resistance_ohm_per_m: float = 0.3386
+    diameter_mm: float = 1.0
+    wetted_perimeter_mm: float = 3.14
+    cf_tangential: float = 0.02
+    cd_normal: float = 1.2
+    weight_air_g_per_m: float = 1.3
+    weight_water_g_per_m: float = 0.0
+    bend_length_m: float | None = None
+
+    def check(self) -> str | None:
+        sizes = (self.length_m, self.diameter_mm, self.wetted_perimeter_mm)
+        if min(*sizes, self.cf_tangential, self.cd_normal) < 0 or self.weight_air_g_per_m < 0:
+            return "expected non-negative tether length, sizes, coefficients and weight"
+        if self.conductors < 1 or self.resistance_ohm_per_m < 0:
+            return "expected conductors >= 1 and resistance_ohm_per_m >= 0"
+        return None
+
+
+@dataclass(frozen=True)
 class Hydro:
     """Fluid forces for the simulator (:mod:`sim2d`); see ``[hydro]`` in the robot TOML.
 
@@ -296,8 +338,9 @@ class Hydro:
     Kamm-cut base (pitch damping and weathercock stability in forward motion).
     ``ventilation_depth_ratio``: thrust ramps to zero as the propeller shaft rises to
     within that many radii of the surface (0: immersed disc fraction only). The
-    ``*_scale`` factors multiply the modelled added mass, thrust and drag (for fitting:
-    ``{"hydro.thrust_scale": 1.1}``).
+    ``*_scale`` factors multiply the modelled added mass, thrust and drag (``drag_scale``:
+    hull, appendages and tether; for fitting: ``{"hydro.thrust_scale": 1.1}``).
+    ``appendages``: the drag build-up beyond the CFD hull (:class:`Appendage` items).
     """
 
     rho_water_kg_m3: float = RHO_WATER_KG_M3
@@ -317,6 +360,7 @@ class Hydro:
     added_mass_scale: float = 1.0
     thrust_scale: float = 1.0
     drag_scale: float = 1.0
+    appendages: dict[str, Appendage] = field(default_factory=dict)
 
     def check(self) -> str | None:
         if len(self.cd_aoa_deg) != len(self.cd) or len(self.cd) < 1:
