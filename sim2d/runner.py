@@ -50,6 +50,7 @@ from trackkit.constants import G_M_S2
 from trackkit.control import is_idle
 from trackkit.errors import InputError
 from trackkit.geometry import hull_outline_mm
+from trackkit.procs import check_signals, deferring_signals
 from trackkit.ranges import check_run_cost
 from trackkit.trial import Trial, make_trial
 
@@ -135,6 +136,7 @@ def _longest_phase_s(phase: Phase, max_duration_s: float) -> float:
     return phase.duration_s or phase.timeout_s or max_duration_s
 
 
+@deferring_signals("the simulation was stopped")
 def simulate(
     protocol: Protocol,
     robot: Robot,
@@ -253,6 +255,7 @@ def simulate(
     hold = est
     done = False
     while not done:
+        check_signals(f"at t = {t:.3f} s")  # a Ctrl-C inside a pymunk callback is lost; here it stops the run
         cmd = command(ph, t - t_start, hold)
         raw = imu.sample()
         before = copy.copy(fw)  # the pre-step firmware, to preview the next phase's output at a switch

@@ -135,3 +135,21 @@ def test_a_signal_inside_a_pymunk_callback_stops_the_run():
     assert steps == 3 and info.value.signum == signal.SIGINT
     assert "at step 3" in str(info.value)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_sigint_during_a_simulation_stops_it_with_one_line(tmp_path):
+    """The simulator's velocity function runs inside pymunk: the signal must still stop the run."""
+    out = tmp_path / "sim"
+    proc = subprocess.Popen(
+        [sys.executable, str(REPO / "cli.py"), "sim", "sine_pivot", "--set", "phase.SINE.sine_cycles=39",
+         "--set", "sim.substeps=20", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    time.sleep(2.5)  # imports and the start of a 120 s simulated run (~10 s of compute)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "the simulation was stopped at t =" in lines[0], err
+    assert not out.exists() or not any(out.iterdir())

@@ -188,3 +188,41 @@ def run_isolated(
         stop([proc for _, proc in running.values()])
         for receiver in running:
             receiver.close()
+
+
+_ACTIVE: list[DeferredSignals] = []
+
+
+def deferring_signals(what: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Decorator: run the function inside :class:`DeferredSignals`; it calls :func:`check_signals`.
+
+    For loops that call into C code with Python callbacks (pymunk): the loop calls
+    :func:`check_signals` at a safe point, and a Ctrl-C or SIGTERM that came
+    meanwhile stops the run there with :class:`~trackkit.errors.Interrupted`.
+    """
+    import functools
+
+    def wrap(func: Callable[..., Any]) -> Callable[..., Any]:
+        @functools.wraps(func)
+        def inner(*args: Any, **kwargs: Any) -> Any:
+            with DeferredSignals(what) as signals:
+                _ACTIVE.append(signals)
+                try:
+                    return func(*args, **kwargs)
+                finally:
+                    _ACTIVE.pop()
+
+        return inner
+
+    return wrap
+
+
+def check_signals(detail: str = "") -> None:
+    """Raise :class:`~trackkit.errors.Interrupted` if a signal came since the last check (see above).
+
+    Examples
+    --------
+    >>> check_signals()  # outside any deferring function: nothing to do
+    """
+    if _ACTIVE:
+        _ACTIVE[-1].check(detail)
