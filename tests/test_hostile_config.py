@@ -152,3 +152,27 @@ def test_cli_refuses_hostile_sets_in_one_line(sets, tmp_path):
     assert result.exit_code == 2, result.output
     assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
     assert result.stdout == "" and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "args, flag",
+    [
+        (["track", "datasets/video/top_turn.mp4", "--view", "top", "--px-per-mm", "inf"], "--px-per-mm"),
+        (["track", "datasets/video/top_turn.mp4", "--view", "top", "--fps", "nan"], "--fps"),
+        (["taps", "datasets/telemetry/taps_controlled.csv", "--band", "inf"], "--band"),
+        (["taps", "datasets/telemetry/taps_controlled.csv", "--hold", "nan"], "--hold"),
+        (["sine", "datasets/telemetry/sine_A20_f1.csv", "--freq", "-inf"], "--freq"),
+        (["bseries", "--blades", "3", "--diameter-mm", "1e308"], "--diameter-mm"),
+        (["bseries", "--blades", "3", "--diameter-mm", "20", "--rho", "0"], "--rho"),
+    ],
+)
+def test_numeric_options_are_finite_and_in_range(args, flag, monkeypatch):
+    from typer.testing import CliRunner
+
+    from trackkit.cli import build_app
+
+    monkeypatch.chdir(REPO)
+    result = CliRunner().invoke(build_app(), args)
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {flag}"), lines

@@ -9,7 +9,9 @@ Every number read from a robot config, a protocol, a dynamometer session or a
   found 1e-09``);
 * a field not listed must still have a magnitude of at most :data:`MAX_MAGNITUDE`;
 * the cost of a simulated run is bounded (:data:`RUN_COST_MAX_STEPS`), with the
-  bound in the message (:func:`check_run_cost`).
+  bound in the message (:func:`check_run_cost`);
+* numeric command-line options are finite too, and within :data:`OPTION_RANGES`
+  where listed (the CLI checks them before a command runs).
 
 Percentages of duty are in 0–100 and refused above, never clipped. The limits are
 generous physical bounds (what any palm-to-hand-scale robot and lab setup could
@@ -161,6 +163,26 @@ RANGES: dict[str, dict[str, Range]] = {
     },
 }
 
+#: Numeric command-line options, by parameter name (the same for every command that has it).
+OPTION_RANGES: dict[str, Range] = {
+    "px_per_mm": _pos(1000.0, "px/mm", "an image scale"),
+    "fps": _pos(1e6, "frames/s", "a frame rate"),
+    "waterline_px": Range(-1e5, 1e5, "px", "an image row"),
+    "diameter_mm": _pos(2000.0, "mm", "a diameter"),
+    "pitch_ratio": _pos(3.0, "", "a pitch ratio P/D"),
+    "area_ratio": _pos(1.5, "", "a blade area ratio"),
+    "blades": Range(2, 7, "", "a blade count (B-series)"),
+    "rho_kg_m3": _pos(20000.0, "kg/m^3", "a density"),
+    "voltage_v": _pos(1000.0, "V", "a voltage"),
+    "counts_per_gram": Range(-1e9, 1e9, "counts/g", "a load-cell slope"),
+    "freq": _pos(50.0, "Hz", "a frequency"),
+    "band": _pos(90.0, "deg", "a band half-width"),
+    "hold": _nonneg(60.0, "s", "a hold time"),
+    "skip_s": _nonneg(1e6, "s", "a time"),
+    "idle_s": _nonneg(1e6, "s", "a time"),
+    "tilt_gate": _pos(180.0, "deg", "an angle"),
+}
+
 #: Any numeric field without an entry: at most this magnitude.
 MAX_MAGNITUDE = 1e9
 
@@ -238,3 +260,23 @@ duration), found 2000 Hz x 100 x 600 s = 120000000
             f"{origin}: expected at most {RUN_COST_MAX_STEPS} physics steps (loop rate x substeps x "
             f"duration), found {loop_rate_hz:g} Hz x {substeps} x {duration_s:g} s = {steps:.0f}"
         )
+
+
+def check_option(name: str, value: float) -> str | None:
+    """Why a numeric command-line option's value is not acceptable, or None.
+
+    Examples
+    --------
+    >>> check_option("px_per_mm", float("inf"))
+    'expected a finite number, found inf'
+    >>> check_option("band", 0.0)
+    'expected a band half-width in (0, 90] deg, found 0'
+    """
+    if not math.isfinite(value):
+        return f"expected a finite number, found {value}"
+    rng = OPTION_RANGES.get(name)
+    if rng is not None and not rng.contains(value):
+        return f"expected {rng.describe()}, found {value:g}"
+    if abs(value) > MAX_MAGNITUDE:
+        return f"expected a magnitude of at most {MAX_MAGNITUDE:g}, found {value:g}"
+    return None

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from trackkit.cli.common import JsonOpt, QuietOpt, command, print_json, show_progress
+from trackkit.cli.common import JsonOpt, QuietOpt, check_out_dir, command, print_json, show_progress
 
 
 def register(app: typer.Typer) -> None:
@@ -31,7 +31,8 @@ def batch(
         int | None, typer.Option("--workers", min=1, help="Local process pool size (default: CPU count).")
     ] = None,
     out: Annotated[
-        Path | None, typer.Option("--out", help="Output folder (default: the manifest's 'out').")
+        Path | None,
+        typer.Option("--out", help="Output folder (default: the manifest's 'out').", callback=check_out_dir),
     ] = None,
     quiet: QuietOpt = False,
     json: JsonOpt = False,

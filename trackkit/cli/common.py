@@ -91,6 +91,7 @@ def command(func: F) -> F:
         except ValueError:  # not the main thread (e.g. a test runner's worker): leave it
             previous = None
         try:
+            _check_numeric_options(kwargs)
             return func(*args, **kwargs)
         except (typer.Exit, typer.Abort):
             raise
@@ -114,6 +115,18 @@ def command(func: F) -> F:
                 signal.signal(signal.SIGTERM, previous)
 
     return wrapper  # type: ignore[return-value]
+
+
+def _check_numeric_options(kwargs: dict[str, Any]) -> None:
+    """Every numeric option finite and in its range (:data:`trackkit.ranges.OPTION_RANGES`)."""
+    from trackkit.ranges import check_option
+
+    for name, value in kwargs.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        problem = check_option(name, float(value))
+        if problem:
+            raise InputError(f"--{name.replace('_', '-')}: {problem}")
 
 
 def _internal(exc: BaseException) -> typer.Exit:

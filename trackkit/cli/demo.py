@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from trackkit.cli.common import QuietOpt, RobotOpt, command
+from trackkit.cli.common import QuietOpt, RobotOpt, check_out_dir, command
 
 
 def register(app: typer.Typer) -> None:
@@ -16,7 +16,9 @@ def register(app: typer.Typer) -> None:
 
 @command
 def demo(
-    out: Annotated[Path, typer.Option("--out", help="Report folder.")] = Path("demo-out"),
+    out: Annotated[Path, typer.Option("--out", help="Report folder.", callback=check_out_dir)] = Path(
+        "demo-out"
+    ),
     robot: RobotOpt = None,
     quiet: QuietOpt = False,
 ) -> None:

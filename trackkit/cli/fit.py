@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from trackkit.cli.common import JsonOpt, RobotOpt, command, parse_sets, print_json
+from trackkit.cli.common import JsonOpt, RobotOpt, check_out_dir, command, parse_sets, print_json
 
 
 def register(app: typer.Typer) -> None:
@@ -42,7 +42,10 @@ def fit(
         typer.Option("--start", help="grid: best of a coarse ±15 % grid first; robot: the robot's values."),
     ] = "grid",
     out: Annotated[
-        Path, typer.Option("--out", help="Folder for fit.json, the fitted robot TOML, figures.")
+        Path,
+        typer.Option(
+            "--out", help="Folder for fit.json, the fitted robot TOML, figures.", callback=check_out_dir
+        ),
     ] = Path("fit-out"),
     json: JsonOpt = False,
 ) -> None:
