@@ -81,3 +81,23 @@ def test_a_huge_or_non_finite_log_value_is_refused(tmp_path, value):
     path.write_text("\n".join(lines[:200]) + "\n")
     with pytest.raises(InputError, match="pitch_est"):
         read_telemetry(path, robot=ROBOT)
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "utf-8-sig", "latin-1"])
+def test_logs_in_other_encodings_are_read_or_refused_in_one_line(tmp_path, encoding):
+    text = (REPO / "datasets" / "telemetry" / "pitchup_60.csv").read_text().replace("CRUISE", "CRUISÉ")
+    path = tmp_path / "log.csv"
+    path.write_bytes(text.encode(encoding))
+    _read_or_input_error(lambda p: read_telemetry(p, robot=ROBOT), path)
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "latin-1"])
+def test_a_robot_config_not_in_utf8_is_one_input_error(tmp_path, encoding):
+    from trackkit.config import DEFAULT_ROBOT
+
+    text = Path(DEFAULT_ROBOT).read_text().replace('name = "', 'name = "é', 1)
+    path = tmp_path / "robot.toml"
+    path.write_bytes(text.encode(encoding))
+    with pytest.raises(InputError) as info:
+        load_robot(path)
+    assert "\n" not in str(info.value) and str(path) in str(info.value)
