@@ -95,6 +95,7 @@ BINS.update(
         "polarity": _choices("polarity", ("dark", "bright")),
         "background": _choices("background", ("plain", "static", "flow")),
         "patches": _onoff("patches"),
+        "split_gl": _onoff("split_gl"),
         "gradient_gl": _ranges("gradient_gl", [0, 20, 40, 60.01]),
         "flicker": _ranges("flicker", [0.1, 0.2, 0.31], off=True),
         "tether_mm": _ranges("tether_mm", [1, 2, 3.01], off=True),
@@ -118,6 +119,11 @@ BINS.update(
         "meniscus": _onoff("meniscus"),
         "shake_px": _onoff("shake_px"),
         "distractors": _onoff("distractors"),
+        "tether_length_mm": [
+            ("no tether", lambda d: d["tether_mm"] == 0),
+            ("to the border", lambda d: d["tether_mm"] > 0 and d["tether_length_mm"] == 0),
+            ("loose end in view", lambda d: d["tether_mm"] > 0 and d["tether_length_mm"] > 0),
+        ],
         "caustics": _onoff("caustics"),
     }
 )

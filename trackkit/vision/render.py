@@ -38,7 +38,7 @@ import pandas as pd
 from trackkit.atomic import atomic_path
 from trackkit.config import Robot
 from trackkit.errors import InputError
-from trackkit.vision.silhouette import fill_polygons, silhouette_mm
+from trackkit.vision.silhouette import silhouette_mm
 
 FOURCC = {".mp4": "mp4v", ".avi": "MJPG", ".mkv": "FFV1"}
 _SS = 4  # supersampling factor
@@ -147,6 +147,52 @@ def pose_polygons(
 _transform = pose_polygons
 
 
+def fill_convex(canvas: np.ndarray, polys_px: list[np.ndarray], value: int = 1) -> None:
+    """Fill convex polygons exactly as :func:`~trackkit.vision.silhouette.fill_polygons`, faster.
+
+    Same rule (a pixel is set iff its centre is inside: half-open spans ``xa <= x < xb``
+    on each row centre, rows ``ceil(ymin) .. ceil(ymax) - 1``), but each row's span comes
+    from the polygon's two y-monotone chains (``np.interp``) instead of testing every
+    edge, and only the polygon's own columns are compared.
+
+    Examples
+    --------
+    >>> c = np.zeros((20, 20), np.uint8)
+    >>> fill_convex(c, [np.array([[2.0, 2.0], [12.0, 2.0], [12.0, 7.0], [2.0, 7.0]])])
+    >>> int(c.sum())
+    50
+    """
+    canvas[:] = 0
+    h, w = canvas.shape
+    for poly in polys_px:
+        p = np.asarray(poly, dtype=float)
+        ys = p[:, 1]
+        r0 = max(int(math.ceil(ys.min())), 0)
+        r1 = min(int(math.ceil(ys.max())), h)
+        if r1 <= r0:
+            continue
+        n = len(p)
+        top, bot = int(np.argmin(ys)), int(np.argmax(ys))
+        rows = np.arange(r0, r1, dtype=float)
+        spans = []
+        for step in (1, -1):
+            idx = (top + step * np.arange((step * (bot - top)) % n + 1)) % n
+            cy, cx = ys[idx], p[idx, 0]
+            # a horizontal first edge (flat top) is no edge of any row: start below it
+            k = 0
+            while k + 1 < len(cy) and cy[k + 1] <= cy[k]:
+                k += 1
+            spans.append(np.interp(rows, cy[k:], cx[k:]))
+        left, right = np.minimum(*spans), np.maximum(*spans)
+        c0 = max(int(math.floor(p[:, 0].min())), 0)
+        c1 = min(int(math.ceil(p[:, 0].max())) + 1, w)
+        if c1 <= c0:
+            continue
+        cols = np.arange(c0, c1)
+        mask = (cols >= np.ceil(left)[:, None]) & (cols < np.ceil(right)[:, None])
+        canvas[r0:r1, c0:c1][mask] = value
+
+
 def coverage(polys_px: list[list[np.ndarray]], shape: tuple[int, int]) -> tuple[np.ndarray, tuple[int, int]]:
     """Average anti-aliased coverage of several poses' polygons (image px), on a tight patch.
 
@@ -172,7 +218,7 @@ def coverage(polys_px: list[list[np.ndarray]], shape: tuple[int, int]) -> tuple[
     canvas = np.zeros_like(acc, dtype=np.uint8)
     for pose in polys_px:
         # pixel k spans [k - 0.5, k + 0.5] in image coords; supersampled centre of sub-pixel j is j + 0.5
-        fill_polygons(canvas, [(p - [x0, y0] + 0.5) * _SS - 0.5 for p in pose], 1)
+        fill_convex(canvas, [(p - [x0, y0] + 0.5) * _SS - 0.5 for p in pose], 1)
         acc += canvas
     cov = cv2.resize(acc, (pw, ph), interpolation=cv2.INTER_AREA) / len(polys_px)
     return cov, (x0, y0)

@@ -70,7 +70,7 @@ VIEWS = ("side", "top")
 MOTIONS = {"side": ("swim", "pitch_up", "leap"), "top": ("swim", "turn")}
 CODECS = {"mp4v": ".mp4", "MJPG": ".avi", "FFV1": ".mkv"}
 BACKGROUNDS = ("plain", "static", "flow")
-DISTRACTORS = ("small_disc", "large_disc", "stick", "square")
+DISTRACTORS = ("small_disc", "large_disc", "stick", "square", "scaled_robot")
 _DT_S = 2e-4  # dense truth step
 _MAX_SIZE = (1280, 720)
 
@@ -86,11 +86,13 @@ RANGES: dict[str, tuple] = {
     "patches": (1, 4),
     "patch_gain": (0.5, 2.0),
     "gradient_gl": (0.0, 60.0),
+    "split_contrasts": (2.5, 4.0),
     "flicker": (0.1, 0.3),
     "flicker_period_frames": (2.0, 12.0),
     "tether_mm": (1.0, 3.0),
     "tether_dir_deg": (0.0, 360.0),
     "tether_trail_mm": (50.0, 400.0),
+    "tether_length_mm": (40.0, 300.0),
     "tether_gain": (0.5, 1.2),
     "blur_subframes": (1, 7),
     "exposure": (0.2, 1.0),
@@ -127,6 +129,10 @@ class SceneNuisances:
         Patch amplitude as a multiple of the robot contrast.
     gradient_gl : float
         Peak-to-peak lighting gradient and vignette.
+    split_gl, split_dir_deg : float
+        A step in the background across a line through the centre (normal at
+        ``split_dir_deg``), larger than twice the contrast: the robot is darker than one
+        side and brighter than the other (polarity by region).
     flicker, flicker_period_frames : float
         Relative amplitude and period (frames) of a global brightness flicker.
     tether_mm : float
@@ -136,6 +142,8 @@ class SceneNuisances:
         (counter-clockwise on screen, 0 = +x, 90 = up).
     tether_trail_mm : float
         Length trailing along the tail's past path before heading to the anchor.
+    tether_length_mm : float
+        0: the tether reaches the frame border; else its whole length (a loose end in view).
     tether_gain : float
         Tether contrast as a multiple of the robot contrast.
     blur_subframes, exposure : int, float
@@ -147,7 +155,8 @@ class SceneNuisances:
     codec : str
         ``mp4v``, ``MJPG`` or ``FFV1``; ``quality`` is MJPG's.
     glare, debris, bubbles, distractors : int
-        Counts of glare spots, drifting specks, bubbles and passers-by.
+        Counts of glare spots, drifting specks, bubbles and passers-by (discs, a stick, a
+        square, the robot's own silhouette at 0.4–0.6 or 1.7–2.5 times its size).
     splash : bool
         Droplets and bubbles at the water-line crossings (side view).
     meniscus : bool
@@ -167,11 +176,14 @@ class SceneNuisances:
     patches: int = 0
     patch_gain: float = 1.0
     gradient_gl: float = 0.0
+    split_gl: float = 0.0
+    split_dir_deg: float = 0.0
     flicker: float = 0.0
     flicker_period_frames: float = 3.0
     tether_mm: float = 0.0
     tether_dir_deg: float = 90.0
     tether_trail_mm: float = 0.0
+    tether_length_mm: float = 0.0
     tether_gain: float = 1.0
     blur_subframes: int = 1
     exposure: float = 0.5
@@ -520,9 +532,10 @@ def draw_nuisances(rng: np.random.Generator, view: str) -> SceneNuisances:
         return bool(rng.random() < p)
 
     bg = str(rng.choice(BACKGROUNDS))
+    contrast = _u(rng, "contrast_gl", log=True)
     textured = bg != "plain"
     return SceneNuisances(
-        contrast_gl=_u(rng, "contrast_gl", log=True),
+        contrast_gl=contrast,
         polarity="dark" if on(0.6) else "bright",
         background=bg,
         texture_gl=_u(rng, "texture_gl") if textured else 0.0,
@@ -531,6 +544,8 @@ def draw_nuisances(rng: np.random.Generator, view: str) -> SceneNuisances:
         patches=_i(rng, "patches") if on(0.4) else 0,
         patch_gain=_u(rng, "patch_gain"),
         gradient_gl=_u(rng, "gradient_gl"),
+        split_gl=contrast * _u(rng, "split_contrasts") if on(0.2) else 0.0,
+        split_dir_deg=float(rng.uniform(0, 360)),
         flicker=_u(rng, "flicker") if on(0.35) else 0.0,
         flicker_period_frames=_u(rng, "flicker_period_frames") if on(0.5) else 3.0,
         tether_mm=_u(rng, "tether_mm") if on(0.6) else 0.0,
@@ -538,6 +553,7 @@ def draw_nuisances(rng: np.random.Generator, view: str) -> SceneNuisances:
         if (view == "side" and on(0.7))
         else _u(rng, "tether_dir_deg"),
         tether_trail_mm=_u(rng, "tether_trail_mm") if view == "top" else 0.0,
+        tether_length_mm=_u(rng, "tether_length_mm") if on(0.3) else 0.0,
         tether_gain=_u(rng, "tether_gain"),
         blur_subframes=_i(rng, "blur_subframes"),
         exposure=_u(rng, "exposure"),
@@ -869,10 +885,13 @@ class _Mover:
     r: float
     value: float  # grey-level offset (signed) from the background
     kind: str
-    poly: np.ndarray | None = None  # shape about (0, 0), px
+    polys: list[np.ndarray] | None = None  # shape about (0, 0), px
 
 
-def _distractor(rng, kind: str, w: int, h: int, s: float, bl: float, fps: float, n: int, contrast: float):
+def _distractor(
+    rng, kind: str, w: int, h: int, s: float, bl: float, fps: float, n: int, contrast: float, robot_polys
+) -> _Mover:
+    """A passer-by of the wrong size or shape crossing the frame at constant velocity."""
     speed = rng.uniform(0.0, 400.0) * s  # px/s
     ang = rng.uniform(0, 2 * math.pi)
     if kind == "small_disc":
@@ -883,24 +902,26 @@ def _distractor(rng, kind: str, w: int, h: int, s: float, bl: float, fps: float,
         a, b = d / 2, d / 2
     elif kind == "stick":
         a, b = rng.uniform(0.8, 1.6) * bl * s, rng.uniform(0.03, 0.08) * bl * s
-    else:
+    elif kind == "square":
         a = b = rng.uniform(0.35, 0.6) * bl * s
     th = np.linspace(0, 2 * math.pi, 48, endpoint=False)
-    if kind == "square":
-        poly = np.array([[-a, -b], [a, -b], [a, b], [-a, b]], float)
-    elif kind == "stick":
-        poly = np.array([[-a, -b], [a, -b], [a, b], [-a, b]], float)
+    if kind in ("square", "stick"):
+        polys = [np.array([[-a, -b], [a, -b], [a, b], [-a, b]], float)]
+    elif kind == "scaled_robot":
+        f = rng.uniform(0.4, 0.6) if rng.random() < 0.5 else rng.uniform(1.7, 2.5)
+        polys = [p * [f * s, -f * s] for p in robot_polys]
+        a = b = 0.5 * f * bl * s
     else:
-        poly = np.column_stack([a * np.cos(th), b * np.sin(th)])
-    rot = rng.uniform(0, math.pi)
+        polys = [np.column_stack([a * np.cos(th), b * np.sin(th)])]
+    rot = rng.uniform(0, 2 * math.pi)
     c, si = math.cos(rot), math.sin(rot)
-    poly = poly @ np.array([[c, si], [-si, c]])
+    polys = [p @ np.array([[c, si], [-si, c]]) for p in polys]
     # start so that it crosses the middle of the frame during the scene
     dur = n / fps
     mx, my = rng.uniform(0.2, 0.8) * w, rng.uniform(0.2, 0.8) * h
     vx, vy = speed * math.cos(ang), speed * math.sin(ang)
     return _Mover(
-        mx - vx * dur / 2, my - vy * dur / 2, vx, vy, max(a, b), contrast * rng.uniform(0.6, 1.3), kind, poly
+        mx - vx * dur / 2, my - vy * dur / 2, vx, vy, max(a, b), contrast * rng.uniform(0.6, 1.3), kind, polys
     )
 
 
@@ -934,6 +955,23 @@ def _line_coverage(
     cv2.polylines(canvas, [p], False, 255, max(1, int(round(width_px * ss))), cv2.LINE_8, 4)
     cov = cv2.resize(canvas.astype(np.float32) / 255.0, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
     return cov, (x0, y0)
+
+
+def _truncate(pts: np.ndarray, length: float) -> np.ndarray:
+    """The first ``length`` (same unit as the points) of a polyline.
+
+    Examples
+    --------
+    >>> _truncate(np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]]), 15.0).tolist()
+    [[0.0, 0.0], [10.0, 0.0], [10.0, 5.0]]
+    """
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    if length >= cum[-1]:
+        return pts
+    i = int(np.searchsorted(cum, length, side="right"))  # length falls in segment i - 1
+    u = (length - cum[i - 1]) / max(seg[i - 1], 1e-12)
+    return np.vstack([pts[:i], pts[i - 1] + u * (pts[i] - pts[i - 1])])
 
 
 def _border_anchor(p: np.ndarray, dir_deg: float, w: int, h: int) -> np.ndarray:
@@ -979,6 +1017,13 @@ def iter_frames(scene: Scene, robot: Robot | None = None) -> Iterator[np.ndarray
     smooth = (np.broadcast_to(level, (h, w)) + lighting_gradient(w, h, nz.gradient_gl)).astype(np.float32)
     robot_level = smooth + pol * nz.contrast_gl
     tether_level = smooth + pol * nz.contrast_gl * nz.tether_gain
+    if nz.split_gl > 0:
+        # a board of another brightness behind one part of the frame (a soft straight edge): the robot
+        # keeps its grey level, so its polarity flips where it passes from one part to the other
+        yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+        a = math.radians(nz.split_dir_deg)
+        d = (xx - w / 2) * math.cos(a) - (yy - h / 2) * math.sin(a)
+        smooth = smooth + (nz.split_gl / 2 * np.tanh(d / 2.0)).astype(np.float32)
 
     # bed texture and patches on a larger canvas that drifts with the flow
     n = len(t_frames)
@@ -1040,7 +1085,11 @@ def iter_frames(scene: Scene, robot: Robot | None = None) -> Iterator[np.ndarray
     movers: list[_Mover] = []
     for _ in range(nz.distractors):
         kind = str(rng.choice(DISTRACTORS))
-        movers.append(_distractor(rng, kind, w, h, s, bl, scene.fps, n, pol * nz.contrast_gl))
+        movers.append(
+            _distractor(
+                rng, kind, w, h, s, bl, scene.fps, n, pol * nz.contrast_gl, silhouette_mm(robot, view)
+            )
+        )
     specks = []
     for _ in range(nz.debris):
         v = vflow * scene.fps if nz.flow_px_frame > 0 else rng.normal(0, 30.0 * s, 2)
@@ -1101,7 +1150,9 @@ def iter_frames(scene: Scene, robot: Robot | None = None) -> Iterator[np.ndarray
             )
         dt_s = k / scene.fps
         for mv in movers:
-            cov, corner = coverage([[mv.poly + [mv.x + mv.vx * dt_s, mv.y + mv.vy * dt_s]]], (h, w))
+            cov, corner = coverage(
+                [[p + [mv.x + mv.vx * dt_s, mv.y + mv.vy * dt_s] for p in mv.polys]], (h, w)
+            )
             _composite(frame, cov, corner, smooth + mv.value)
         if anchor is not None:
             if view == "top" and nz.tether_trail_mm > 0:
@@ -1116,6 +1167,8 @@ def iter_frames(scene: Scene, robot: Robot | None = None) -> Iterator[np.ndarray
             pts = np.vstack(
                 [pts, _border_anchor(pts[-1], nz.tether_dir_deg, w, h) if view == "top" else anchor]
             )
+            if nz.tether_length_mm > 0:
+                pts = _truncate(pts, nz.tether_length_mm * s)
             cov, corner = _line_coverage(pts, nz.tether_mm * s, (h, w))
             _composite(frame, cov, corner, tether_level)
         x, v, a, r = at(tf + offsets)
