@@ -208,3 +208,36 @@ def test_bad_overrides_are_input_errors():
         random_scene(1, "side", 5, motion="turn")
     with pytest.raises(InputError):
         random_scene(1, "side", 5, tether_colour=3)
+
+
+@pytest.mark.parametrize(
+    "seed,view,kw",
+    [
+        (3, "side", {"motion": "leap", "meniscus": True}),
+        (21, "top", {"motion": "turn", "fps": 120.0, "px_per_mm": 1.5}),
+    ],
+)
+def test_truth_agrees_with_the_tracker_on_clean_scenes(seed, view, kw, tmp_path):
+    """An independent check of the truth's conventions (reference point, image axes, metric
+    definitions): the current tracker, given the options correctly, reproduces it on clean scenes."""
+    from trackkit.vision.track import TrackOptions, track_video
+
+    sc = random_scene(seed, view, 60, max_size=(640, 480), clean=True, contrast_gl=40.0, **kw)
+    sc = render_scene(sc, tmp_path, ROBOT)
+    wl = sc.waterline_px if view == "side" else "none"
+    res = track_video(
+        sc.path, TrackOptions(view=view, px_per_mm=sc.px_per_mm, waterline=wl, fps=sc.fps), ROBOT
+    )
+    d = res.trial.data
+    err = np.hypot(d["x_px"].to_numpy() - sc.truth["x_px"], d["y_px"].to_numpy() - sc.truth["y_px"])
+    assert np.median(err) <= 0.5 and np.percentile(err, 95) <= 1.5
+    m, true = res.metrics, sc.metrics
+    if view == "side":
+        assert abs(m["leap_height_bl"] - true["leap_height_bl"]) <= 0.03
+        assert abs(m["leap_length_bl"] - true["leap_length_bl"]) <= 0.05
+        assert m["exit_speed_m_s"] == pytest.approx(true["exit_speed_m_s"], rel=0.03)
+        assert abs(m["exit_angle_deg"] - true["exit_angle_deg"]) <= 2.0
+    else:
+        assert m["max_turn_rate_deg_s"] == pytest.approx(true["max_turn_rate_deg_s"], rel=0.03)
+        assert m["mean_speed_bl_s"] == pytest.approx(true["mean_speed_bl_s"], rel=0.02)
+    assert m["max_speed_bl_s"] == pytest.approx(true["max_speed_bl_s"], rel=0.02)
