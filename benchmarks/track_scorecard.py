@@ -179,7 +179,8 @@ def score_scene(scene: Scene, robot: Robot, folder: Path) -> dict:
     except Exception as exc:  # the scorecard records every failure and goes on
         row.update(error=f"{type(exc).__name__}: {exc}".splitlines()[0], track_s=time.perf_counter() - t0)
         row["trace"] = traceback.format_exc(limit=3)
-        row.update(errors_px=[math.nan] * scene.n_frames, flags=["error"] * scene.n_frames, metrics={})
+        row.update(errors_px=[math.nan] * scene.n_frames, flags=["error"] * scene.n_frames)
+        row["metrics"] = metric_checks(scene, {})  # every metric the truth has is missed
         return row
     row["track_s"] = time.perf_counter() - t0
     truth = scene.truth[["frame", "x_px", "y_px"]]
