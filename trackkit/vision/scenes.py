@@ -9,7 +9,7 @@ same frames in memory (before the codec), :func:`scene_set` makes a list of shor
 scenes for tests.
 
 Ground truth is exact by construction: the robot is drawn from the same dense
-trajectory (10 kHz / 5 kHz) the truth is read from, through
+trajectory (5 kHz) the truth is read from, through
 :func:`trackkit.vision.render.pose_polygons` and :func:`~trackkit.vision.render.coverage`
 (area-coverage anti-aliasing, motion blur centred on the frame time). The truth of a
 frame is the **body reference point** (hull outline centroid, docs/conventions.md)
