@@ -241,3 +241,26 @@ def test_truth_agrees_with_the_tracker_on_clean_scenes(seed, view, kw, tmp_path)
         assert m["max_turn_rate_deg_s"] == pytest.approx(true["max_turn_rate_deg_s"], rel=0.03)
         assert m["mean_speed_bl_s"] == pytest.approx(true["mean_speed_bl_s"], rel=0.02)
     assert m["max_speed_bl_s"] == pytest.approx(true["max_speed_bl_s"], rel=0.02)
+
+
+def test_expected_turn_metrics_of_a_circle():
+    """A circle at constant speed and yaw rate: turn rate = ω, radius = v / ω, by the definitions."""
+    from trackkit.vision.scenes import top_motion
+
+    tr = top_motion("swim", duration_s=1.0, speed0_m_s=0.3, speed1_m_s=0.3)
+    w = math.radians(90.0)
+    t = tr["t_s"].to_numpy()
+    tr = tr.assign(
+        x_mm=300 / w * np.sin(w * t),
+        y_mm=300 / w * (1 - np.cos(w * t)),
+        vx_m_s=0.3 * np.cos(w * t),
+        vy_m_s=0.3 * np.sin(w * t),
+        heading_deg=np.degrees(w * t),
+        turn_rate_deg_s=90.0,
+    )
+    m = truth_metrics(tr, "top", 65.0)
+    assert m["max_turn_rate_deg_s"] == pytest.approx(90.0)
+    assert m["min_turn_radius_bl"] == pytest.approx(300 / w / 65.0, rel=1e-6)
+    assert m["mean_speed_bl_s"] == pytest.approx(300 / 65.0) and m["max_speed_bl_s"] == pytest.approx(
+        300 / 65.0
+    )

@@ -428,8 +428,8 @@ def truth_metrics(track: pd.DataFrame, view: str, body_length_mm: float) -> dict
     Side view (:mod:`trackkit.analysis.leap`): the airborne segment is an up-crossing of
     z = 0 and the next down-crossing, both inside the track (else the leap metrics are
     NaN); ``flight_g_m_s2`` is −2c of the parabola fitted to the heights inside it. Top
-    view (:mod:`trackkit.analysis.swim`); ``min_turn_radius_bl`` over speeds ≥ 20 % of the
-    maximum.
+    view (:mod:`trackkit.analysis.swim`): ``max_turn_rate_deg_s`` of the body heading,
+    ``min_turn_radius_bl`` of the path, over speeds ≥ 20 % of the maximum.
 
     Examples
     --------
@@ -491,8 +491,11 @@ def truth_metrics(track: pd.DataFrame, view: str, body_length_mm: float) -> dict
     rate = track["turn_rate_deg_s"].to_numpy(float)
     vmax = float(speed.max())
     moving = speed >= 0.2 * vmax
+    # radius of curvature of the path (the course, not the body heading): |v| / |d course / dt|
+    course = np.unwrap(np.arctan2(track["vy_m_s"].to_numpy(float), track["vx_m_s"].to_numpy(float)))
+    course_rate = np.abs(np.gradient(course, t)) if len(t) > 1 else np.zeros_like(t)
     with np.errstate(divide="ignore"):
-        radius_mm = np.where(moving & (np.abs(rate) > 1e-9), 1000 * speed / np.radians(np.abs(rate)), np.inf)
+        radius_mm = np.where(moving & (course_rate > 1e-9), 1000 * speed / course_rate, np.inf)
     return {
         "max_speed_bl_s": vmax * 1000 / bl,
         "mean_speed_bl_s": float(np.trapezoid(speed, t) / (t[-1] - t[0])) * 1000 / bl
