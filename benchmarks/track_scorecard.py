@@ -21,6 +21,10 @@ all frames, frames without a position, and metrics within tolerance. Targets of
 issue #10: on every scene median ≤ 0.5 px and p95 ≤ 1.5 px, worst median ≤ 1 px,
 zero wrong-lock ok frames.
 
+Each tracking run is a child process killed after ``--timeout`` seconds (a hung
+tracker is recorded as that scene's error); ``scenes.jsonl`` in ``--out`` grows by
+one line a scene while the run goes on.
+
 Writes ``scorecard.md`` and ``scorecard.json`` into ``--out`` (default
 ``./track_scorecard``) and prints the markdown. Keep ``--keep`` to leave the
 rendered videos and truth files there too (to replay a failing scene with
@@ -32,17 +36,20 @@ Run: ``python benchmarks/track_scorecard.py [--n 60] [--seed 1000] [--frames 120
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
+import signal
+import subprocess
 import sys
 import tempfile
 import time
-import traceback
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from trackkit.atomic import atomic_path, write_json
+from trackkit.atomic import atomic_path, to_json, write_json
 from trackkit.config import Robot, load_robot
 from trackkit.vision.scenes import VIEWS, Scene, random_scene, render_scene
 
@@ -169,16 +176,53 @@ def metric_checks(scene: Scene, measured: dict) -> dict[str, dict]:
     return out
 
 
-def score_scene(scene: Scene, robot: Robot, folder: Path) -> dict:
-    """Render, track and score one scene; a tracker failure is recorded, not raised."""
+def _track_one(argv: list[str]) -> int:
+    """Child process: rebuild scene ``seed`` (deterministic), track its video, write the result."""
+    seed, view, frames, size, video, out = argv
+    w, h = (int(v) for v in size.split("x"))
+    robot = load_robot()
+    scene = random_scene(int(seed), view, int(frames), max_size=(w, h), robot=robot)
+    data, measured = track_scene(scene, Path(video), robot)
+    data[["frame", "x_px", "y_px", "flag"]].to_csv(f"{out}.csv", index=False)
+    write_json(f"{out}.json", measured)
+    return 0
+
+
+def _track_isolated(
+    scene: Scene, video: Path, size: tuple[int, int], timeout_s: float
+) -> tuple[pd.DataFrame, dict]:
+    """:func:`track_scene` in a child process (own session) killed after ``timeout_s``: a hung
+    tracker is a result of the scorecard, not the end of it."""
+    out = video.with_suffix("")
+    args = [str(scene.seed), scene.view, str(scene.n_frames), f"{size[0]}x{size[1]}", str(video), str(out)]
+    proc = subprocess.Popen(
+        [sys.executable, __file__, "--track-one", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        _, err = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)  # the child and its decoder process
+        proc.communicate()
+        raise TimeoutError(f"tracker still running after {timeout_s:g} s (killed)") from None
+    if proc.returncode != 0:
+        lines = [ln for ln in err.splitlines() if ln.strip() and "WARN" not in ln]
+        raise RuntimeError(lines[-1] if lines else f"tracker exit status {proc.returncode}")
+    return pd.read_csv(f"{out}.csv"), json.loads(Path(f"{out}.json").read_text())
+
+
+def score_scene(scene: Scene, robot: Robot, folder: Path, size: tuple[int, int], timeout_s: float) -> dict:
+    """Render, track (isolated, with a timeout) and score one scene; a tracker failure is recorded."""
     sc = render_scene(scene, folder, robot)
     row = {**scene.describe(), "video": sc.path.name}
     t0 = time.perf_counter()
     try:
-        data, measured = track_scene(sc, sc.path, robot)
+        data, measured = _track_isolated(sc, sc.path, size, timeout_s)
     except Exception as exc:  # the scorecard records every failure and goes on
         row.update(error=f"{type(exc).__name__}: {exc}".splitlines()[0], track_s=time.perf_counter() - t0)
-        row["trace"] = traceback.format_exc(limit=3)
         row.update(errors_px=[math.nan] * scene.n_frames, flags=["error"] * scene.n_frames)
         row["metrics"] = metric_checks(scene, {})  # every metric the truth has is missed
         return row
@@ -270,6 +314,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-size", default="960x540", help="largest frame, WxH")
     ap.add_argument("--out", type=Path, default=Path("track_scorecard"), help="folder for scorecard.md/.json")
     ap.add_argument("--keep", action="store_true", help="keep the rendered videos and truth files in --out")
+    ap.add_argument(
+        "--timeout", type=float, default=240.0, help="seconds before a tracking run counts as hung"
+    )
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--track-one"]:
+        return _track_one(argv[1:])
     args = ap.parse_args(argv)
     w, h = (int(v) for v in args.max_size.lower().split("x"))
     robot = load_robot()
@@ -282,9 +332,16 @@ def main(argv: list[str] | None = None) -> int:
         for i in range(args.n):
             seed = args.seed + i
             scene = random_scene(seed, VIEWS[i % 2], args.frames, max_size=(w, h), robot=robot)
-            row = score_scene(scene, robot, folder)
+            row = score_scene(scene, robot, folder, (w, h), args.timeout)
             row["s"] = _scene_summary(row, robot.body.length_mm * scene.px_per_mm)
             rows.append(row)
+            with open(args.out / "scenes.jsonl", "a" if i else "w") as log:  # progress, one line a scene
+                log.write(
+                    to_json({k: v for k, v in row.items() if k not in ("errors_px", "flags")}).replace(
+                        "\n", ""
+                    )
+                    + "\n"
+                )
             s = row["s"]
             print(
                 f"[{i + 1}/{args.n}] seed {seed} {scene.view} {scene.motion}: "
@@ -353,8 +410,6 @@ def main(argv: list[str] | None = None) -> int:
     )
     with atomic_path(args.out / "scorecard.md") as tmp:
         Path(tmp).write_text(md)
-    for r in rows:
-        r.pop("trace", None)
     write_json(args.out / "scorecard.json", {"summary": summary, "per_nuisance": per_bin, "scenes": rows})
     print(md)
     return 0
