@@ -176,6 +176,10 @@ def metric_checks(scene: Scene, measured: dict) -> dict[str, dict]:
     return out
 
 
+class TrackerFailed(RuntimeError):
+    """The tracking child exited with an error; the message is its last stderr line."""
+
+
 def _track_one(argv: list[str]) -> int:
     """Child process: rebuild scene ``seed`` (deterministic), track its video, write the result."""
     seed, view, frames, size, video, out = argv
@@ -210,7 +214,7 @@ def _track_isolated(
         raise TimeoutError(f"tracker still running after {timeout_s:g} s (killed)") from None
     if proc.returncode != 0:
         lines = [ln for ln in err.splitlines() if ln.strip() and "WARN" not in ln]
-        raise RuntimeError(lines[-1] if lines else f"tracker exit status {proc.returncode}")
+        raise TrackerFailed(lines[-1] if lines else f"tracker exit status {proc.returncode}")
     return pd.read_csv(f"{out}.csv"), json.loads(Path(f"{out}.json").read_text())
 
 
@@ -222,7 +226,8 @@ def score_scene(scene: Scene, robot: Robot, folder: Path, size: tuple[int, int],
     try:
         data, measured = _track_isolated(sc, sc.path, size, timeout_s)
     except Exception as exc:  # the scorecard records every failure and goes on
-        row.update(error=f"{type(exc).__name__}: {exc}".splitlines()[0], track_s=time.perf_counter() - t0)
+        text = str(exc) if isinstance(exc, TrackerFailed) else f"{type(exc).__name__}: {exc}"
+        row.update(error=text.splitlines()[0], track_s=time.perf_counter() - t0)
         row.update(errors_px=[math.nan] * scene.n_frames, flags=["error"] * scene.n_frames)
         row["metrics"] = metric_checks(scene, {})  # every metric the truth has is missed
         return row
@@ -336,12 +341,8 @@ def main(argv: list[str] | None = None) -> int:
             row["s"] = _scene_summary(row, robot.body.length_mm * scene.px_per_mm)
             rows.append(row)
             with open(args.out / "scenes.jsonl", "a" if i else "w") as log:  # progress, one line a scene
-                log.write(
-                    to_json({k: v for k, v in row.items() if k not in ("errors_px", "flags")}).replace(
-                        "\n", ""
-                    )
-                    + "\n"
-                )
+                brief = {k: v for k, v in row.items() if k not in ("errors_px", "flags")}
+                log.write(json.dumps(json.loads(to_json(brief))) + "\n")
             s = row["s"]
             print(
                 f"[{i + 1}/{args.n}] seed {seed} {scene.view} {scene.motion}: "
@@ -354,6 +355,8 @@ def main(argv: list[str] | None = None) -> int:
     per_bin, md_tables = tables(rows)
     med = np.array([r["s"]["median_px"] for r in rows])
     worst = rows[int(np.nanargmax(np.where(np.isfinite(med), med, np.inf)))]
+    tracked = [r for r in rows if np.isfinite(r["s"]["median_px"])]
+    worst_tracked = max(tracked, key=lambda r: r["s"]["median_px"]) if tracked else worst
     summary = {
         "scenes": len(rows),
         "frames_per_scene": args.frames,
@@ -361,6 +364,11 @@ def main(argv: list[str] | None = None) -> int:
         "scenes_meeting_position_targets": sum(r["s"]["meets_position_targets"] for r in rows),
         "scenes_with_tracker_error": sum("error" in r for r in rows),
         "worst_scene": {"seed": worst["seed"], "view": worst["view"], "median_px": worst["s"]["median_px"]},
+        "worst_tracked_scene": {
+            "seed": worst_tracked["seed"],
+            "view": worst_tracked["view"],
+            "median_px": worst_tracked["s"]["median_px"],
+        },
         "median_of_scene_medians_px": float(np.nanmedian(med)) if np.isfinite(med).any() else math.nan,
         "wrong_lock_ok_frames": sum(r["s"]["wrong_lock_ok_frames"] for r in rows),
         "frames": sum(r["s"]["frames"] for r in rows),
@@ -392,7 +400,9 @@ def main(argv: list[str] | None = None) -> int:
             "- scenes meeting the position targets: "
             f"{summary['scenes_meeting_position_targets']} / {len(rows)}",
             f"- worst scene: seed {worst['seed']} ({worst['view']}), "
-            f"median {_fmt(worst['s']['median_px'])} px",
+            f"median {_fmt(worst['s']['median_px'])} px (— = no position at all); worst with positions: "
+            f"seed {worst_tracked['seed']} ({worst_tracked['view']}), "
+            f"median {_fmt(worst_tracked['s']['median_px'])} px",
             f"- median of the scene medians: {_fmt(summary['median_of_scene_medians_px'])} px",
             f"- wrong-lock frames flagged ok: {summary['wrong_lock_ok_frames']} / {summary['frames']}",
             f"- metrics within the #5 tolerances: {summary['metrics_ok']} / {summary['metrics_checked']}",
