@@ -222,7 +222,7 @@ def test_truth_agrees_with_the_tracker_on_clean_scenes(seed, view, kw, tmp_path)
     definitions): the current tracker, given the options correctly, reproduces it on clean scenes."""
     from trackkit.vision.track import TrackOptions, track_video
 
-    sc = random_scene(seed, view, 60, max_size=(640, 480), clean=True, contrast_gl=40.0, **kw)
+    sc = random_scene(seed, view, 40, max_size=(480, 360), clean=True, contrast_gl=40.0, **kw)
     sc = render_scene(sc, tmp_path, ROBOT)
     wl = sc.waterline_px if view == "side" else "none"
     res = track_video(

@@ -300,6 +300,12 @@ def _smoothstep(u):
     return u * u * u * (u * (6 * u - 15) + 10)
 
 
+def _smoothstep_scalar(u: float) -> float:
+    """:func:`_smoothstep` of one float (the same operations, without numpy's per-call cost)."""
+    u = min(max(float(u), 0.0), 1.0)
+    return u * u * u * (u * (6 * u - 15) + 10)
+
+
 def side_motion(
     kind: str,
     *,
@@ -337,7 +343,7 @@ def side_motion(
     levelled = False
     w = 2 * math.pi * wave_hz
     for i, ti in enumerate(t):
-        s = float(_smoothstep(ti / t_ramp_s))
+        s = _smoothstep_scalar(ti / t_ramp_s)
         speed = speed0_m_s + (speed1_m_s - speed0_m_s) * s
         ang = math.radians(climb_deg) * s
         if kind == "pitch_up" and z_level_mm is not None and z >= z_level_mm:
@@ -351,7 +357,7 @@ def side_motion(
         if z > 0:
             surfaced = True
         awx, awz = (tvx - vx) / 0.03, (tvz - vz) / 0.03
-        beta = float(_smoothstep((z + 25.0) / 50.0))
+        beta = _smoothstep_scalar((z + 25.0) / 50.0)
         ax = (1 - beta) * awx
         az = (1 - beta) * awz - beta * G_M_S2
         out[i] = (x, z, vx, vz)
