@@ -12,6 +12,7 @@ import pytest
 
 from trackkit.config import load_robot
 from trackkit.errors import InputError
+from trackkit.geometry import hull_outline_mm
 from trackkit.vision.scenes import (
     BACKGROUNDS,
     CODECS,
@@ -150,6 +151,9 @@ def test_leap_motion_exits_and_reenters():
     assert (np.diff(tr["x_mm"].to_numpy()) < 0).all()
     m = truth_metrics(tr, "side", 65.0)
     assert 0.5 < m["leap_height_bl"] < 3.0 and 0.8 < m["flight_g_m_s2"] / 9.81 < 1.3
+    # fully airborne samples only (the whole hull above the water line): free flight, g exactly
+    m = truth_metrics(tr, "side", 65.0, hull_outline_mm(ROBOT.hull.side))
+    assert m["flight_g_m_s2"] == pytest.approx(9.81, rel=1e-3)
 
 
 def test_thirty_short_scenes_render_in_bounds():

@@ -52,6 +52,7 @@ import pandas as pd
 from trackkit.atomic import atomic_path, write_json
 from trackkit.config import Robot, load_robot
 from trackkit.errors import InputError
+from trackkit.geometry import hull_outline_mm
 from trackkit.vision.render import (
     Camera,
     VideoFile,
@@ -428,12 +429,16 @@ def top_motion(
     )
 
 
-def truth_metrics(track: pd.DataFrame, view: str, body_length_mm: float) -> dict:
+def truth_metrics(
+    track: pd.DataFrame, view: str, body_length_mm: float, outline_mm: np.ndarray | None = None
+) -> dict:
     """Expected metrics of a dense trajectory (exact velocities) with the analyses' definitions.
 
     Side view (:mod:`trackkit.analysis.leap`): the airborne segment is an up-crossing of
     z = 0 and the next down-crossing, both inside the track (else the leap metrics are
-    NaN); ``flight_g_m_s2`` is −2c of the parabola fitted to the heights inside it. Top
+    NaN); ``flight_g_m_s2`` is −2c of the parabola fitted to the heights of its fully
+    airborne samples (the whole ``outline_mm``, body frame, at the sample's pitch, above
+    the water line; without an outline, all of the segment's samples). Top
     view (:mod:`trackkit.analysis.swim`): ``max_turn_rate_deg_s`` of the body heading,
     ``min_turn_radius_bl`` of the path, over speeds ≥ 20 % of the maximum.
 
@@ -482,7 +487,24 @@ def truth_metrics(track: pd.DataFrame, view: str, body_length_mm: float) -> dict
 
         t_up, t_dn = cross(i_up), cross(i_dn)
         evx, evz = float(np.interp(t_up, t, vx)), float(np.interp(t_up, t, vz))
-        c = np.polyfit(t[i_up:i_dn] - t_up, z[i_up:i_dn], 2)[0]
+        fit = np.arange(i_up, i_dn)
+        if outline_mm is not None:
+            # fully airborne: the whole hull outline, at the sample's pitch, above the water line;
+            # the contiguous stretch around the apex
+            th = np.radians(track["pitch_deg"].to_numpy(float)[fit])
+            low = z[fit] + np.min(
+                outline_mm[:, 0][None, :] * np.sin(th)[:, None]
+                + outline_mm[:, 1][None, :] * np.cos(th)[:, None],
+                axis=1,
+            )
+            k = int(np.argmax(z[fit]))
+            if low[k] > 0:
+                a = k - int(np.argmax(low[k::-1] <= 0)) + 1 if (low[: k + 1] <= 0).any() else 0
+                b = k + int(np.argmax(low[k:] <= 0)) if (low[k:] <= 0).any() else len(fit)
+                fit = fit[a:b]
+            else:
+                fit = fit[:0]
+        c = np.polyfit(t[fit] - t_up, z[fit], 2)[0] if len(fit) >= 4 else math.nan
         out.update(
             leap_height_bl=apex / bl,
             leap_length_bl=abs(float(np.interp(t_dn, t, x) - np.interp(t_up, t, x))) / bl,
@@ -803,7 +825,7 @@ def random_scene(
         waterline_px=cam.oy if view == "side" else None,
         body_length_mm=bl,
         truth=truth,
-        metrics=truth_metrics(window, view, bl),
+        metrics=truth_metrics(window, view, bl, hull_outline_mm(robot.hull.side) if view == "side" else None),
         motion_track=track,
         t0_s=float(t0),
     )
