@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from trackkit.config import load_robot
+from trackkit.constants import G_M_S2
 from trackkit.errors import InputError
 from trackkit.geometry import hull_outline_mm
 from trackkit.vision.scenes import (
@@ -153,7 +154,7 @@ def test_leap_motion_exits_and_reenters():
     assert 0.5 < m["leap_height_bl"] < 3.0 and 0.8 < m["flight_g_m_s2"] / 9.81 < 1.3
     # fully airborne samples only (the whole hull above the water line): free flight, g exactly
     m = truth_metrics(tr, "side", 65.0, hull_outline_mm(ROBOT.hull.side))
-    assert m["flight_g_m_s2"] == pytest.approx(9.81, rel=1e-3)
+    assert m["flight_g_m_s2"] == pytest.approx(G_M_S2, rel=1e-4)
 
 
 def test_thirty_short_scenes_render_in_bounds():

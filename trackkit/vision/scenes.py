@@ -51,6 +51,7 @@ import pandas as pd
 
 from trackkit.atomic import atomic_path, write_json
 from trackkit.config import Robot, load_robot
+from trackkit.constants import G_M_S2
 from trackkit.errors import InputError
 from trackkit.geometry import hull_outline_mm
 from trackkit.vision.render import (
@@ -66,7 +67,6 @@ from trackkit.vision.render import (
 )
 from trackkit.vision.silhouette import silhouette_mm
 
-G_M_S2 = 9.81
 VIEWS = ("side", "top")
 MOTIONS = {"side": ("swim", "pitch_up", "leap"), "top": ("swim", "turn")}
 CODECS = {"mp4v": ".mp4", "MJPG": ".avi", "FFV1": ".mkv"}
