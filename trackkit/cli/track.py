@@ -16,6 +16,7 @@ from trackkit.cli.common import (
     expand_inputs,
     print_json,
     progress,
+    unique_labels,
 )
 from trackkit.errors import InputError
 
@@ -41,7 +42,11 @@ def _waterline(waterline: str | None, waterline_px: float | None) -> str | float
 @command
 def track(
     videos: Annotated[
-        list[str], typer.Argument(help="Video files or globs (several give one metrics table).")
+        list[str],
+        typer.Argument(
+            help="Video files or globs (several give one metrics table); an image sequence is a glob of "
+            "images in quotes ('run/*.png') or a %0Nd pattern (run/img_%04d.png), with --fps."
+        ),
     ],
     view: Annotated[str, typer.Option("--view", help="side or top.")] = "side",
     target: Annotated[
@@ -58,8 +63,14 @@ def track(
     waterline: Annotated[
         str | None, typer.Option("--waterline", help="auto (detect, default) or none (no water).")
     ] = None,
-    polarity: Annotated[str, typer.Option("--polarity", help="dark, bright or auto.")] = "auto",
+    polarity: Annotated[
+        str, typer.Option("--polarity", help="dark, bright, either (per pixel) or auto (per clip).")
+    ] = "auto",
     roi: Annotated[str | None, typer.Option("--roi", help="Search window X0,Y0,X1,Y1 (px).")] = None,
+    init: Annotated[
+        str | None,
+        typer.Option("--init", help="X,Y[@FRAME]: the target is at this pixel (in FRAME, default --start)."),
+    ] = None,
     fps: Annotated[float | None, typer.Option("--fps", help="Frame rate (default: the container's).")] = None,
     start: Annotated[int, typer.Option("--start", help="First frame (0-based).")] = 0,
     end: Annotated[int | None, typer.Option("--end", help="Stop before this frame.")] = None,
@@ -82,7 +93,8 @@ def track(
     from trackkit.config import load_robot
     from trackkit.report.tables import text_table
     from trackkit.report.track import metrics_document, metrics_row, write_outputs
-    from trackkit.vision.track import TrackOptions, parse_roi, track_video
+    from trackkit.vision.sequence import is_image_sequence
+    from trackkit.vision.track import TrackOptions, parse_init, parse_roi, track_video
 
     options = TrackOptions(
         view=view,
@@ -92,6 +104,7 @@ def track(
         waterline=_waterline(waterline, waterline_px),
         polarity=polarity,
         roi=parse_roi(roi),
+        init=parse_init(init),
         fps=fps,
         start=start,
         end=end,
@@ -100,15 +113,16 @@ def track(
     options.validate()
     if (overlay or rrd) and out is None:
         raise InputError("--overlay/--rrd: expected --out DIR to write them into, found no --out")
-    paths = expand_inputs(videos, what="input video")
+    paths = []
+    for v in videos:  # an image sequence (glob of images or %0Nd) is one input; other globs expand
+        paths.extend([Path(v)] if is_image_sequence(v) else expand_inputs([v], what="input video"))
     robot_cfg = load_robot(robot)
     results = []
     for path in progress(paths, total=len(paths), label="tracking", quiet=quiet):
-        opts = TrackOptions(**{**options.__dict__})
-        results.append(track_video(path, opts, robot_cfg))
+        results.append(track_video(path, options, robot_cfg))
     if out is not None:
-        for path, result in zip(paths, results, strict=True):
-            folder = out if len(paths) == 1 else out / path.stem
+        for label, result in zip(unique_labels(paths), results, strict=True):
+            folder = out if len(paths) == 1 else out / label  # a/clip.mp4 and b/clip.mp4 never collide
             write_outputs(result, folder, robot=robot_cfg, overlay=overlay, rrd=rrd)
         if len(paths) > 1:
             import pandas as pd
@@ -116,11 +130,14 @@ def track(
             with atomic_path(out / "metrics.csv") as tmp:
                 pd.DataFrame([metrics_row(r) for r in results]).to_csv(tmp, index=False)
             write_json(out / "metrics.json", [metrics_document(r) for r in results])
+    for r in results:  # on stderr whatever the output format, one line each
+        name = Path(r.info["video"]).name
+        for w in r.info["warnings"]:
+            typer.echo(f"warning: {name}: {w}", err=True)
+        if r.info["verdict"] != "ok":
+            typer.echo(f"verdict: {name}: {r.info['verdict']}", err=True)
     if json:
         docs = [metrics_document(r) for r in results]
         print_json(docs[0] if len(docs) == 1 else docs)
         return
     typer.echo(text_table([metrics_row(r) for r in results]))
-    for r in results:
-        for w in r.info["warnings"]:
-            typer.echo(f"warning: {Path(r.info['video']).name}: {w}", err=True)
