@@ -11,7 +11,9 @@ import pandas as pd
 import pytest
 
 from trackkit.config import load_robot
+from trackkit.constants import G_M_S2
 from trackkit.errors import InputError
+from trackkit.geometry import hull_outline_mm
 from trackkit.vision.scenes import (
     BACKGROUNDS,
     CODECS,
@@ -150,6 +152,9 @@ def test_leap_motion_exits_and_reenters():
     assert (np.diff(tr["x_mm"].to_numpy()) < 0).all()
     m = truth_metrics(tr, "side", 65.0)
     assert 0.5 < m["leap_height_bl"] < 3.0 and 0.8 < m["flight_g_m_s2"] / 9.81 < 1.3
+    # fully airborne samples only (the whole hull above the water line): free flight, g exactly
+    m = truth_metrics(tr, "side", 65.0, hull_outline_mm(ROBOT.hull.side))
+    assert m["flight_g_m_s2"] == pytest.approx(G_M_S2, rel=1e-4)
 
 
 def test_thirty_short_scenes_render_in_bounds():
@@ -208,3 +213,59 @@ def test_bad_overrides_are_input_errors():
         random_scene(1, "side", 5, motion="turn")
     with pytest.raises(InputError):
         random_scene(1, "side", 5, tether_colour=3)
+
+
+@pytest.mark.parametrize(
+    "seed,view,kw",
+    [
+        (3, "side", {"motion": "leap", "meniscus": True}),
+        (21, "top", {"motion": "turn", "fps": 120.0, "px_per_mm": 1.5}),
+    ],
+)
+def test_truth_agrees_with_the_tracker_on_clean_scenes(seed, view, kw, tmp_path):
+    """An independent check of the truth's conventions (reference point, image axes, metric
+    definitions): the current tracker, given the options correctly, reproduces it on clean scenes."""
+    from trackkit.vision.track import TrackOptions, track_video
+
+    sc = random_scene(seed, view, 40, max_size=(480, 360), clean=True, contrast_gl=40.0, **kw)
+    sc = render_scene(sc, tmp_path, ROBOT)
+    wl = sc.waterline_px if view == "side" else "none"
+    res = track_video(
+        sc.path, TrackOptions(view=view, px_per_mm=sc.px_per_mm, waterline=wl, fps=sc.fps), ROBOT
+    )
+    d = res.trial.data
+    err = np.hypot(d["x_px"].to_numpy() - sc.truth["x_px"], d["y_px"].to_numpy() - sc.truth["y_px"])
+    assert np.median(err) <= 0.5 and np.percentile(err, 95) <= 1.5
+    m, true = res.metrics, sc.metrics
+    if view == "side":
+        assert abs(m["leap_height_bl"] - true["leap_height_bl"]) <= 0.03
+        assert abs(m["leap_length_bl"] - true["leap_length_bl"]) <= 0.05
+        assert m["exit_speed_m_s"] == pytest.approx(true["exit_speed_m_s"], rel=0.03)
+        assert abs(m["exit_angle_deg"] - true["exit_angle_deg"]) <= 2.0
+    else:
+        assert m["max_turn_rate_deg_s"] == pytest.approx(true["max_turn_rate_deg_s"], rel=0.03)
+        assert m["mean_speed_bl_s"] == pytest.approx(true["mean_speed_bl_s"], rel=0.02)
+    assert m["max_speed_bl_s"] == pytest.approx(true["max_speed_bl_s"], rel=0.02)
+
+
+def test_expected_turn_metrics_of_a_circle():
+    """A circle at constant speed and yaw rate: turn rate = ω, radius = v / ω, by the definitions."""
+    from trackkit.vision.scenes import top_motion
+
+    tr = top_motion("swim", duration_s=1.0, speed0_m_s=0.3, speed1_m_s=0.3)
+    w = math.radians(90.0)
+    t = tr["t_s"].to_numpy()
+    tr = tr.assign(
+        x_mm=300 / w * np.sin(w * t),
+        y_mm=300 / w * (1 - np.cos(w * t)),
+        vx_m_s=0.3 * np.cos(w * t),
+        vy_m_s=0.3 * np.sin(w * t),
+        heading_deg=np.degrees(w * t),
+        turn_rate_deg_s=90.0,
+    )
+    m = truth_metrics(tr, "top", 65.0)
+    assert m["max_turn_rate_deg_s"] == pytest.approx(90.0)
+    assert m["min_turn_radius_bl"] == pytest.approx(300 / w / 65.0, rel=1e-6)
+    assert m["mean_speed_bl_s"] == pytest.approx(300 / 65.0) and m["max_speed_bl_s"] == pytest.approx(
+        300 / 65.0
+    )
