@@ -13,9 +13,10 @@ LSB/g and LSB/(°/s), and saturates at the configured range (±2 g, ±250 °/s).
 
 Axes follow ``robot.imu``: the body x (forward) and z (up) components go to the
 channels named by ``accel_pitch_x``/``accel_pitch_z`` (with their signs), the
-pitch rate to ``pitch_rate_axis``, so :func:`trackkit.control.imu_inputs`
-recovers pitch ``atan2(f_x, f_z)`` and the nose-up rate. The out-of-plane
-channels read noise and bias only.
+pitch rate to ``pitch_rate_axis``, the yaw rate (:mod:`sim2d.yaw`) to
+``yaw_rate_axis``, so :func:`trackkit.control.imu_inputs` recovers pitch
+``atan2(f_x, f_z)`` and the nose-up rate and the yaw loop its rate. The
+remaining channels read noise and bias only.
 """
 
 from __future__ import annotations
@@ -62,6 +63,9 @@ class Mpu6050:
         self._iz, self._sz = _NAMES.index(imu.accel_pitch_z[1:]), (1 if imu.accel_pitch_z[0] == "+" else -1)
         self._iq = _NAMES.index(imu.pitch_rate_axis[1:])
         self._sq = 1 if imu.pitch_rate_axis[0] == "+" else -1
+        self._ir = _NAMES.index(imu.yaw_rate_axis[1:])
+        self._sr = 1 if imu.yaw_rate_axis[0] == "+" else -1
+        self._r = 0.0
         self._noise = np.array([sim.accel_noise_g] * 3 + [sim.gyro_noise_deg_s] * 3)
         self._bias = self._rng.normal(0.0, 1.0, 6) * np.array(
             [sim.accel_bias_g] * 3 + [sim.gyro_bias_deg_s] * 3
@@ -75,8 +79,17 @@ class Mpu6050:
         self._alpha_dt = -1.0
         self._alpha = 1.0
 
-    def update(self, ax_m_s2: float, az_m_s2: float, pitch_rad: float, q_rad_s: float, dt_s: float) -> None:
-        """Advance the low-pass filter by ``dt_s`` with the true CoM acceleration (lab x, z) and rates."""
+    def update(
+        self,
+        ax_m_s2: float,
+        az_m_s2: float,
+        pitch_rad: float,
+        q_rad_s: float,
+        dt_s: float,
+        r_rad_s: float = 0.0,
+    ) -> None:
+        """Advance the low-pass filter by ``dt_s`` with the true CoM acceleration (lab x, z) and rates
+        (pitch ``q_rad_s``, yaw ``r_rad_s``)."""
         c, s = math.cos(pitch_rad), math.sin(pitch_rad)
         fxw = ax_m_s2 / G_M_S2
         fzw = az_m_s2 / G_M_S2 + 1.0
@@ -88,8 +101,10 @@ class Mpu6050:
         fx = ga if fx > ga else (-ga if fx < -ga else fx)
         fz = ga if fz > ga else (-ga if fz < -ga else fz)
         qd = gq if qd > gq else (-gq if qd < -gq else qd)
+        rd = math.degrees(r_rad_s)
+        rd = gq if rd > gq else (-gq if rd < -gq else rd)
         if not self._started:
-            self._fx, self._fz, self._q = fx, fz, qd
+            self._fx, self._fz, self._q, self._r = fx, fz, qd, rd
             self._started = True
             return
         if dt_s != self._alpha_dt:
@@ -99,6 +114,7 @@ class Mpu6050:
         self._fx += a * (fx - self._fx)
         self._fz += a * (fz - self._fz)
         self._q += a * (qd - self._q)
+        self._r += a * (rd - self._r)
 
     def sample(self) -> tuple[int, int, int, int, int, int]:
         """Raw counts ``(ax, ay, az, gx, gy, gz)``: filtered signal + bias + noise, quantised, saturated."""
@@ -106,6 +122,7 @@ class Mpu6050:
         values[self._ix] = self._sx * self._fx
         values[self._iz] = self._sz * self._fz
         values[self._iq] = self._sq * self._q
+        values[self._ir] += self._sr * self._r
         if self._k >= len(self._block):  # noise + bias drawn in blocks (same stream, fewer calls)
             self._block = (self._bias + self._noise * self._rng.standard_normal((1024, 6))).tolist()
             self._k = 0

@@ -284,6 +284,11 @@ def paper_table(
         "sine_free/A10_f0.5", kind="reference",
     )  # fmt: skip
 
+    from sim2d.yaw_report import yaw_rows  # turn rate, exit yaw with the loop on and off
+
+    yaw_table, details["yaw"] = yaw_rows(robot_path=robot_path, sets=sets)
+    rows.extend(yaw_table)
+
     sensitivity = []  # how the headline figures move with the fit's three scale factors
     for key in ("hydro.thrust_scale", "hydro.drag_scale", "hydro.added_mass_scale"):
         for factor in (0.8, 1.2):

@@ -43,6 +43,7 @@ import pandas as pd
 from sim2d.imu import Mpu6050
 from sim2d.thrusters import ThrustSource, propeller_thrust
 from sim2d.world import World
+from sim2d.yaw import YawHook
 from trackkit.config import Phase, Protocol, Robot
 from trackkit.control import is_idle
 from trackkit.errors import InputError
@@ -60,6 +61,7 @@ class ControllerOutput(TypingProtocol):
     u: float
     duty_top_pct: float
     duty_bot_pct: float
+    rudder_pct: float
 
 
 class ControllerLike(TypingProtocol):
@@ -76,6 +78,8 @@ class ControllerLike(TypingProtocol):
         motors: bool = True,
         limits: str = "swim",
         idle: bool = False,
+        rudder: bool = False,
+        yaw_ref_deg: float = 0.0,
     ) -> ControllerOutput: ...
 
 
@@ -164,6 +168,10 @@ def simulate(
     >>> res.track.duration_s, list(res.telemetry.columns)[:4]
     (10.0, ['t_ms', 'ax', 'ay', 'az'])
     """
+    if protocol.plane == "horizontal":
+        from sim2d.plane import simulate_plane
+
+        return simulate_plane(protocol, robot, seed=seed, dt_s=dt_s, substeps=substeps, thrust=thrust)
     if protocol.mount == "bench":
         raise InputError(
             f"{protocol.source}: expected a free or pivot protocol for sim2d, found mount 'bench' "
@@ -186,6 +194,7 @@ def simulate(
         pitch_rate_deg_s=init.pitch_rate_deg_s,
     )
     imu = Mpu6050(robot, seed=seed)
+    yaw = YawHook.for_world(world, robot, init)
     fw = controller if controller is not None else default_controller(robot)
     tol = robot.sim.pitch_tolerance_deg
     bl = robot.body.length_mm
@@ -234,13 +243,18 @@ def simulate(
             motors=ph.motors,
             limits=ph.limits,
             idle=is_idle(ph.name),
+            rudder=ph.rudder,
+            yaw_ref_deg=ph.yaw_target_deg or 0.0,
         )
         est = out.pitch_est_deg
         duty = (out.duty_top_pct, out.duty_bot_pct)
         world.duty_top = duty[0] / 100.0
         world.duty_bot = duty[1] / 100.0
         _record(track, phase_col, st, ph.name, t, world, duty, bl)
-        tele.append((int(round(t * 1000.0)), *raw, duty[0], duty[1], 0.0, ph.name, est, ref, out.u))
+        if yaw is not None:
+            yaw.dof.rudder_pwm_pct = out.rudder_pct
+            yaw.record()
+        tele.append((int(round(t * 1000.0)), *raw, *duty, out.rudder_pct, ph.name, est, ref, out.u))
         # physics over one loop period
         body = world.body
         for j in range(n_sub):
@@ -254,7 +268,8 @@ def simulate(
                         torque += tap_nm * ov / h
                 world.tap_torque_nm = torque
             ax, az = world.step(h)
-            imu.update(ax, az, body.angle, body.angular_velocity, h)
+            r = yaw.step(h) if yaw is not None else 0.0
+            imu.update(ax, az, body.angle, body.angular_velocity, h, r)
         world.tap_torque_nm = 0.0
         k += 1
         t = k * loop_dt
@@ -301,17 +316,23 @@ def simulate(
     ref = ph.pitch_ref_deg(t - phase_starts[-1][1], hold_deg=hold)
     out = fw.step(
         t, raw, base_duty_pct=ph.base_duty_pct, pitch_ref_deg=ref, pitch_control=ph.pitch_control,
-        motors=ph.motors, limits=ph.limits, idle=is_idle(ph.name),
+        motors=ph.motors, limits=ph.limits, idle=is_idle(ph.name), rudder=ph.rudder,
+        yaw_ref_deg=ph.yaw_target_deg or 0.0,
     )  # fmt: skip
     duty = (out.duty_top_pct, out.duty_bot_pct)
     world.duty_top, world.duty_bot = duty[0] / 100.0, duty[1] / 100.0
     _record(track, phase_col, world.state(), ph.name, t, world, duty, bl)
-    tele.append((int(round(t * 1000.0)), *raw, duty[0], duty[1], 0.0, ph.name, out.pitch_est_deg, ref, out.u))
+    if yaw is not None:
+        yaw.dof.rudder_pwm_pct = out.rudder_pct
+        yaw.record()
+    tele.append((int(round(t * 1000.0)), *raw, *duty, out.rudder_pct, ph.name, out.pitch_est_deg, ref, out.u))
     events["phases"] = phase_starts
     events["end_s"] = round(t, 9)
 
     frame = pd.DataFrame(track)
     frame.insert(frame.columns.get_loc("pitch_rate_deg_s") + 1, "phase", phase_col)
+    for key, values in (yaw.columns() if yaw is not None else {}).items():
+        frame[key] = values
     trial = make_trial(
         frame,
         origin=f"sim:{protocol.name}",

@@ -32,6 +32,7 @@ BUNDLED_PROTOCOLS = (
     "pitch_up",
     "water_exit",
     "leap",
+    "turn",
 )
 
 
@@ -127,12 +128,50 @@ class Propeller:
 
 @dataclass(frozen=True)
 class Rudder:
-    """Flat tail rudder."""
+    """Flat tail rudder, hinged at its leading edge at ``thrusters.x_mm`` between the propellers.
+
+    Deflection ``δ > 0`` puts the trailing edge to +y (left), which yaws the body
+    counter-clockwise; positive rudder PWM drives ``δ`` positive. The gearmotor's
+    torque (``gearmotor_torque_mNm`` at full PWM) balances the flow's hinge moment,
+    so the deflection a PWM holds falls with the flow speed (:mod:`sim2d.yaw`).
+    ``cn_deflection_deg``/``cn_yaw`` tabulate the yaw-moment coefficient
+    ``C_N = M/(q A_f L)`` (paper Fig. 4E's definition; omitted: the flat-plate
+    estimate of :func:`sim2d.yaw.rudder_cn_table`).
+    """
 
     length_mm: float
     height_mm: float
     thickness_mm: float
     max_deflection_deg: float
+    gearmotor_torque_mNm: float = 2.6
+    response_time_s: float = 0.02
+    crossflow_cd: float = 1.17
+    cn_deflection_deg: tuple[float, ...] | None = None
+    cn_yaw: tuple[float, ...] | None = None
+
+    def check(self) -> str | None:
+        if (self.cn_deflection_deg is None) != (self.cn_yaw is None):
+            return "expected both cn_deflection_deg and cn_yaw, or neither"
+        if self.cn_yaw is not None and len(self.cn_yaw) != len(self.cn_deflection_deg or ()):
+            return "expected cn_deflection_deg and cn_yaw of equal length"
+        if self.response_time_s <= 0 or self.gearmotor_torque_mNm < 0:
+            return "expected response_time_s > 0 and gearmotor_torque_mNm >= 0"
+        return None
+
+
+@dataclass(frozen=True)
+class YawHydro:
+    """Yaw-plane terms of the simulator that are not the rudder's (``[yaw]``, :mod:`sim2d.yaw`).
+
+    ``reaction_yaw_sign``: +1 when a stronger lower thruster yaws the body
+    counter-clockwise (the propellers' handedness; the paper gives no sign).
+    ``reaction_scale`` multiplies the paper's equivalent lateral force at the
+    lower propeller. ``damping_linear_nm_s``: linear yaw damping in water.
+    """
+
+    reaction_yaw_sign: int = 1
+    reaction_scale: float = 1.0
+    damping_linear_nm_s: float = 1.5e-5
 
 
 _AXES = ("+ax", "-ax", "+ay", "-ay", "+az", "-az")
@@ -156,6 +195,8 @@ class Imu:
     pitch_rate_axis: Literal["+gx", "-gx", "+gy", "-gy", "+gz", "-gz"] = "+gy"
     accel_pitch_x: Literal["+ax", "-ax", "+ay", "-ay", "+az", "-az"] = "+ax"
     accel_pitch_z: Literal["+ax", "-ax", "+ay", "-ay", "+az", "-az"] = "+az"
+    #: yaw rate (counter-clockwise seen from above positive), integrated by the yaw loop
+    yaw_rate_axis: Literal["+gx", "-gx", "+gy", "-gy", "+gz", "-gz"] = "+gz"
 
 
 @dataclass(frozen=True)
@@ -164,6 +205,17 @@ class DutyLimits:
 
     delta_max_pct: float
     duty_max_pct: float
+
+
+@dataclass(frozen=True)
+class YawGains:
+    """The firmware's yaw PID (``[controller.yaw]``): % rudder PWM per degree, H-bridge limits."""
+
+    kp: float = 2.0
+    ki: float = 0.0
+    kd: float = 0.1
+    pwm_max_pct: float = 100.0
+    dead_band_pct: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -181,6 +233,7 @@ class Controller:
     bias_rate_per_s: float = 0.1
     #: tilt gate rejecting this long -> suspended until the accelerometer agrees again (None: never)
     tilt_gate_recovery_s: float | None = 2.0
+    yaw: YawGains = field(default_factory=YawGains)
 
     def check(self) -> str | None:
         if self.tau_s <= 0:
@@ -292,6 +345,7 @@ class Robot:
     description: str = ""
     hydro: Hydro = field(default_factory=Hydro)
     sim: SimSettings = field(default_factory=SimSettings)
+    yaw: YawHydro = field(default_factory=YawHydro)
     source: str = ""
 
 
@@ -343,6 +397,8 @@ class Phase:
     pitch_control: bool = True
     motors: bool = True
     rudder: bool = False
+    #: yaw loop target (gyro-integrated angle since power-up); None: 0
+    yaw_target_deg: float | None = None
     limits: Literal["swim", "exit"] = "swim"
     sine_amplitude_deg: float = 0.0
     sine_freq_hz: float = 0.0
@@ -403,6 +459,8 @@ class InitialState:
     pitch_deg: float = 0.0
     speed_m_s: float = 0.0
     pitch_rate_deg_s: float = 0.0
+    yaw_deg: float = 0.0
+    yaw_rate_deg_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -428,6 +486,9 @@ class Protocol:
     description: str
     mount: Literal["free", "pivot", "bench"]
     phase: list[Phase]
+    #: "vertical": the x-z plane (side view, yaw as an extra degree of freedom); "horizontal": the
+    #: x-y plane (top view, sim2d.plane)
+    plane: Literal["vertical", "horizontal"] = "vertical"
     initial: InitialState = field(default_factory=InitialState)
     case: list[Case] = field(default_factory=list)
     source: str = ""

@@ -315,6 +315,9 @@ class FirmwareOutput:
     delta_pct: float
     duty_top_pct: float
     duty_bot_pct: float
+    yaw_est_deg: float = 0.0
+    yaw_u: float = 0.0
+    rudder_pct: float = 0.0
 
 
 class Firmware:
@@ -348,6 +351,7 @@ class Firmware:
         self.integral = 0.0
         self.tilt_rejected_s = 0.0
         self.t_s: float | None = None
+        self.yaw = YawLoop(robot)
 
     def step(
         self,
@@ -360,8 +364,13 @@ class Firmware:
         motors: bool = True,
         limits: str = "swim",
         idle: bool = False,
+        rudder: bool = False,
+        yaw_ref_deg: float = 0.0,
     ) -> FirmwareOutput:
-        """Run one loop step on a raw sample ``(ax, ay, az, gx, gy, gz)`` taken at ``t_s``."""
+        """Run one loop step on a raw sample ``(ax, ay, az, gx, gy, gz)`` taken at ``t_s``.
+
+        ``rudder`` switches the yaw loop (:class:`YawLoop`) on; ``yaw_ref_deg`` is its target.
+        """
         rate_raw, acc, fnorm = imu_inputs(raw_counts, self.imu)
         if self.t_s is None:
             dt, used = 0.0, True
@@ -380,9 +389,11 @@ class Firmware:
         )
         dmax, cap = self.limits[limits]
         delta, top, bot = mix(u, base_duty_pct, dmax, cap, motors)
+        yaw, yaw_u, rud = self.yaw.step(dt, raw_counts, idle=idle, enabled=rudder, yaw_ref_deg=yaw_ref_deg)
         return FirmwareOutput(
-            self.pitch_deg, rate_raw - self.bias_deg_s, self.bias_deg_s, acc, fnorm, used, u, delta, top, bot
-        )
+            self.pitch_deg, rate_raw - self.bias_deg_s, self.bias_deg_s, acc, fnorm, used, u, delta, top, bot,
+            yaw, yaw_u, rud,
+        )  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- array drivers
@@ -586,9 +597,189 @@ def run_firmware(
     )
 
 
+# ----------------------------------------------------------------------------- yaw loop
+# The paper (Sec. "Vertically stacked thruster pair and tail rudder"): "a PID controller uses the
+# gyro-integrated angle to drive the gearmotor with signed PWM" through the DRV8833 H-bridge. So:
+#
+#     yaw  = yaw_{k-1} + (r_raw - bias_r)*dt        (r_raw = robot.imu.yaw_rate_axis, "+gz": CCW from above)
+#     bias_r adapts while idle exactly like the pitch gyro's bias (bias_rate_per_s)
+#     u    = kp*e + ki*∫e dt + kd*(yaw_k - yaw_{k-1})/dt,   e = yaw - yaw_ref   (pid_step, the pitch core)
+#     pwm  = -sat(u, ±pwm_max_pct), 0 inside ±dead_band_pct, 0 with the loop off
+#
+# Positive rudder PWM drives the rudder's trailing edge to +y (left), which yaws the body
+# counter-clockwise (positive): the minus sign makes the loop drive the error down.
+
+
+@dataclass(frozen=True)
+class YawConfig:
+    """The yaw loop's gyro axis, PID gains and H-bridge limits (``robot.imu``, ``robot.controller.yaw``).
+
+    Attributes
+    ----------
+    kp, ki, kd : float
+        PID gains, % rudder PWM per degree (per degree·s, per °/s).
+    pwm_max_pct : float
+        H-bridge saturation of the signed PWM.
+    dead_band_pct : float
+        Commands smaller than this are not sent (0: none; the paper gives none).
+    bias_rate_per_s : float
+        Gyro-bias adaptation rate while idle (the pitch filter's, ``controller.bias_rate_per_s``).
+    gyro_lsb_per_deg_s : float
+        Gyro counts per °/s.
+    rate_index, rate_sign : int
+        Column of the yaw-rate axis in :data:`RAW_FIELDS` and its sign.
+
+    Examples
+    --------
+    >>> from trackkit.config import load_robot
+    >>> cfg = YawConfig.from_robot(load_robot())
+    >>> RAW_FIELDS[cfg.rate_index], cfg.rate_sign
+    ('gz', 1)
+    """
+
+    kp: float = 2.0
+    ki: float = 0.0
+    kd: float = 0.1
+    pwm_max_pct: float = 100.0
+    dead_band_pct: float = 0.0
+    bias_rate_per_s: float = 0.1
+    gyro_lsb_per_deg_s: float = 131.0
+    rate_index: int = 5
+    rate_sign: int = 1
+
+    @classmethod
+    def from_robot(cls, robot: Robot) -> YawConfig:
+        """The yaw loop of ``robot`` (gains from ``controller.yaw``, axis from ``imu.yaw_rate_axis``)."""
+        y = robot.controller.yaw
+        axis = robot.imu.yaw_rate_axis
+        return cls(
+            y.kp, y.ki, y.kd, y.pwm_max_pct, y.dead_band_pct, robot.controller.bias_rate_per_s,
+            robot.imu.gyro_lsb_per_deg_s, _INDEX[axis[1:]], 1 if axis[0] == "+" else -1,
+        )  # fmt: skip
+
+    @property
+    def pid(self) -> PidConfig:
+        return PidConfig(self.kp, self.ki, self.kd)
+
+
+def yaw_step(
+    yaw_deg: float, bias_deg_s: float, dt_s: float, rate_raw_deg_s: float, idle: bool, cfg: YawConfig
+) -> tuple[float, float]:
+    """One gyro integration of the yaw angle; returns ``(yaw_deg, bias_deg_s)``.
+
+    Examples
+    --------
+    >>> yaw_step(0.0, 0.0, 0.01, 100.0, False, YawConfig())
+    (1.0, 0.0)
+    """
+    if idle:
+        gain = cfg.bias_rate_per_s * dt_s
+        bias_deg_s += (gain if gain < 1.0 else 1.0) * (rate_raw_deg_s - bias_deg_s)
+    return yaw_deg + (rate_raw_deg_s - bias_deg_s) * dt_s, bias_deg_s
+
+
+def rudder_pwm(u: float, cfg: YawConfig, enabled: bool = True) -> float:
+    """Signed rudder PWM (%) for the yaw PID output ``u``: ``-sat(u)``, dead band, 0 when off.
+
+    Examples
+    --------
+    >>> rudder_pwm(30.0, YawConfig()), rudder_pwm(-500.0, YawConfig()), rudder_pwm(5.0, YawConfig(), False)
+    (-30.0, 100.0, 0.0)
+    """
+    if not enabled:
+        return 0.0
+    cap = cfg.pwm_max_pct
+    pwm = 0.0 - (cap if u > cap else (-cap if u < -cap else u))  # 0.0 - 0.0 is +0.0
+    return 0.0 if abs(pwm) < cfg.dead_band_pct else pwm
+
+
+class YawLoop:
+    """The firmware's yaw loop as a stateful object (run inside :meth:`Firmware.step`).
+
+    Examples
+    --------
+    >>> from trackkit.config import load_robot
+    >>> loop = YawLoop(load_robot())
+    >>> loop.step(0.0, (0, 0, 16384, 0, 0, 0), idle=False, enabled=True, yaw_ref_deg=0.0)
+    (0.0, 0.0, 0.0)
+    >>> yaw, u, pwm = loop.step(0.01, (0, 0, 16384, 0, 0, 1310), idle=False, enabled=True, yaw_ref_deg=0.0)
+    >>> round(yaw, 6), pwm < 0
+    (0.1, True)
+    """
+
+    def __init__(self, robot: Robot, *, bias_deg_s: float = 0.0):
+        self.cfg = YawConfig.from_robot(robot)
+        self._pid = self.cfg.pid
+        self.yaw_deg = 0.0
+        self.bias_deg_s = float(bias_deg_s)
+        self.integral = 0.0
+
+    def step(
+        self, dt_s: float, raw_counts, *, idle: bool, enabled: bool, yaw_ref_deg: float
+    ) -> tuple[float, float, float]:
+        """One loop step (``dt_s = 0`` at the first sample); returns ``(yaw_deg, u, rudder_pct)``."""
+        cfg = self.cfg
+        prev = self.yaw_deg
+        if dt_s > 0:
+            rate = cfg.rate_sign * (raw_counts[cfg.rate_index] / cfg.gyro_lsb_per_deg_s)
+            self.yaw_deg, self.bias_deg_s = yaw_step(prev, self.bias_deg_s, dt_s, rate, idle, cfg)
+        u, self.integral = pid_step(self.integral, prev, self.yaw_deg, yaw_ref_deg, dt_s, enabled, self._pid)
+        return self.yaw_deg, u, rudder_pwm(u, cfg, enabled)
+
+
+@dataclass(frozen=True)
+class YawTrace:
+    """Per-sample outputs of :func:`run_yaw` (arrays of length N)."""
+
+    yaw_est_deg: np.ndarray
+    bias_deg_s: np.ndarray
+    u: np.ndarray
+    rudder_pct: np.ndarray
+
+
+def run_yaw(
+    t_s: np.ndarray,
+    raw_counts: np.ndarray,
+    robot: Robot,
+    *,
+    rudder: np.ndarray | bool = False,
+    idle: np.ndarray | None = None,
+    yaw_ref_deg: np.ndarray | float = 0.0,
+) -> YawTrace:
+    """The yaw loop over a whole log: what :class:`Firmware` gives step by step (replay).
+
+    Examples
+    --------
+    >>> from trackkit.config import load_robot
+    >>> t = np.array([0.0, 0.01, 0.02])
+    >>> raw = np.array([[0, 0, 16384, 0, 0, 1310]] * 3)
+    >>> tr = run_yaw(t, raw, load_robot(), rudder=True)
+    >>> [round(float(y), 6) for y in tr.yaw_est_deg], bool(tr.rudder_pct[-1] < 0)
+    ([0.0, 0.1, 0.2], True)
+    """
+    dt = _dt(t_s).tolist()
+    n = len(dt)
+    loop = YawLoop(robot)
+    raw = np.asarray(raw_counts).tolist()
+    on = np.broadcast_to(np.asarray(rudder, dtype=bool), (n,)).tolist()
+    idle_l = [False] * n if idle is None else np.asarray(idle, dtype=bool).tolist()
+    ref = np.broadcast_to(np.asarray(yaw_ref_deg, dtype=float), (n,)).tolist()
+    yaw, bias, us, pwm = [], [], [], []
+    for k in range(n):
+        y, u, p = loop.step(dt[k], raw[k], idle=idle_l[k], enabled=on[k], yaw_ref_deg=ref[k])
+        yaw.append(y)
+        bias.append(loop.bias_deg_s)
+        us.append(u)
+        pwm.append(p)
+    return YawTrace(np.array(yaw), np.array(bias), np.array(us), np.array(pwm))
+
+
 __all__ = [
     "IDLE_PHASES",
     "RAW_FIELDS",
+    "YawConfig",
+    "YawLoop",
+    "YawTrace",
     "FilterConfig",
     "FilterTrace",
     "Firmware",
@@ -605,4 +796,7 @@ __all__ = [
     "run_filter",
     "run_firmware",
     "run_pid",
+    "run_yaw",
+    "rudder_pwm",
+    "yaw_step",
 ]

@@ -1,0 +1,174 @@
+"""Yaw against the paper: exit yaw with the loop on and off over seeded trials, the turn rate, Fig. exit (E).
+
+* **Exit yaw** (paper Sec. exit, Fig. exit (E): "about 22 deg" with the yaw loop
+  off against "about 3 deg" with it on, n = 5 trials each): ``water_exit`` cases
+  ``rudder`` and ``no_rudder`` over seeds 0..n-1; each seed sets the IMU's noise
+  and bias and a small initial yaw (normal, σ = :data:`YAW0_SIGMA_DEG`). The
+  exit yaw of a trial is ``|ψ|`` at the **apex** of the flight (the paper: the
+  uncontrolled exit "yawed away from the exit plane at the apex"); in flight
+  nothing damps the yaw rate the body left the water with. ``ψ`` at full exit
+  (hull out of the water) is kept in the details.
+* **Turn rate** (paper: "turns at 209 deg per second"): ``turn`` protocol
+  (horizontal plane, 24 % duty, rudder hard over by a yaw-target step), the
+  top-view metric ``max_turn_rate_deg_s`` of ``trackkit track --view top``.
+
+:func:`yaw_rows` gives the three rows of ``trackkit sim paper`` (``key``,
+``published``, ``simulated``, ``pct_diff``, ``kind``, ...); :func:`plot_exit_yaw`
+the polar histogram.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim2d.runner import SimResult, simulate
+from sim2d.sweep import load_run
+
+#: Standard deviation of the seeded initial yaw perturbation (deg).
+YAW0_SIGMA_DEG = 1.0
+TURN_PUBLISHED_DEG_S = 209.0
+EXIT_YAW_ON_DEG, EXIT_YAW_OFF_DEG = 3.0, 22.0
+
+
+def initial_yaw_deg(seed: int) -> float:
+    """The seeded initial yaw perturbation of a trial.
+
+    Examples
+    --------
+    >>> initial_yaw_deg(0) == initial_yaw_deg(0)
+    True
+    """
+    return float(np.random.default_rng(1000 + seed).normal(0.0, YAW0_SIGMA_DEG))
+
+
+def exit_yaw(result: SimResult) -> dict[str, float]:
+    """Yaw (deg, signed) at the apex of the flight and when the hull is fully out; NaN if never."""
+    d = result.track.data
+    t = d["t_s"].to_numpy()
+    yaw = d["yaw_deg"].to_numpy()
+    out = {}
+    for key, event in (("apex", "apex_s"), ("full_exit", "fully_exited_s")):
+        te = result.events.get(event)
+        out[f"yaw_at_{key}_deg"] = float(np.interp(te, t, yaw)) if te is not None else math.nan
+    return out
+
+
+def exit_yaw_trials(
+    *, n: int = 5, robot_path: str | Path | None = None, sets: dict[str, Any] | None = None
+) -> dict[str, list[dict[str, float]]]:
+    """Per case (``loop_on``: ``rudder``, ``loop_off``: ``no_rudder``) the exit yaw of ``n`` seeded trials.
+
+    Examples
+    --------
+    >>> tr = exit_yaw_trials(n=1)
+    >>> sorted(tr), sorted(tr["loop_on"][0])
+    (['loop_off', 'loop_on'], ['initial_yaw_deg', 'seed', 'yaw_at_apex_deg', 'yaw_at_full_exit_deg'])
+    """
+    out: dict[str, list[dict[str, float]]] = {}
+    for label, case in (("loop_on", "rudder"), ("loop_off", "no_rudder")):
+        rows = []
+        for seed in range(n):
+            y0 = initial_yaw_deg(seed)
+            protocol, robot = load_run(
+                "water_exit", case=case, robot_path=robot_path, sets={**(sets or {}), "initial.yaw_deg": y0}
+            )
+            rows.append(
+                {"seed": seed, "initial_yaw_deg": y0, **exit_yaw(simulate(protocol, robot, seed=seed))}
+            )
+        out[label] = rows
+    return out
+
+
+def yaw_rows(
+    *, robot_path: str | Path | None = None, sets: dict[str, Any] | None = None, n: int = 5
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The paper-table rows ``turn_rate_deg_s``, ``exit_yaw_deg_loop_on``, ``exit_yaw_deg_loop_off``.
+
+    Returns ``(rows, details)``; each row has ``key, figure, published, simulated,
+    pct_diff, point_and_instant, protocol, kind`` (all ``prediction``: no yaw
+    parameter is fitted). ``pct_diff`` of the banded rows is to the nearest band
+    edge (0 inside: on ≤ 6, off 11–33; turn 209 ± 25 %).
+    """
+    protocol, robot = load_run("turn", robot_path=robot_path, sets=sets)
+    turn = simulate(protocol, robot)
+    rate = float(turn.metrics["max_turn_rate_deg_s"])
+    trials = exit_yaw_trials(n=n, robot_path=robot_path, sets=sets)
+    on = float(np.mean([abs(r["yaw_at_apex_deg"]) for r in trials["loop_on"]]))
+    off = float(np.mean([abs(r["yaw_at_apex_deg"]) for r in trials["loop_off"]]))
+
+    def band_pct(value: float, lo: float, hi: float, published: float) -> float:
+        edge = lo if value < lo else (hi if value > hi else value)
+        return 100.0 * (value - edge) / published
+
+    rows = [
+        {
+            "key": "turn_rate_deg_s", "figure": "turn rate (deg/s)", "published": TURN_PUBLISHED_DEG_S,
+            "simulated": rate, "pct_diff": 100.0 * (rate - TURN_PUBLISHED_DEG_S) / TURN_PUBLISHED_DEG_S,
+            "point_and_instant": "top-view reference point, max smoothed |d heading/dt|, rudder hard over",
+            "protocol": "turn", "kind": "prediction",
+        },
+        {
+            "key": "exit_yaw_deg_loop_on", "figure": "exit yaw, loop on (deg)", "published": EXIT_YAW_ON_DEG,
+            "simulated": on, "pct_diff": band_pct(on, 0.0, 6.0, EXIT_YAW_ON_DEG),
+            "point_and_instant": f"|yaw| at the flight apex, mean of {n} seeded trials (target <= 6)",
+            "protocol": "water_exit/rudder", "kind": "prediction",
+        },
+        {
+            "key": "exit_yaw_deg_loop_off", "figure": "exit yaw, yaw loop off (deg)",
+            "published": EXIT_YAW_OFF_DEG, "simulated": off,
+            "pct_diff": band_pct(off, 11.0, 33.0, EXIT_YAW_OFF_DEG),
+            "point_and_instant": f"|yaw| at the flight apex, mean of {n} seeded trials (target 11-33)",
+            "protocol": "water_exit/no_rudder", "kind": "prediction",
+        },
+    ]  # fmt: skip
+    details = {
+        "turn": {
+            "metrics": {k: v for k, v in turn.metrics.items() if k != "definitions"},
+            "truth": turn.truth,
+        },
+        "exit_yaw_trials": trials,
+    }
+    return rows, details
+
+
+def plot_exit_yaw(
+    trials: dict[str, list[dict[str, float]]], path: str | Path, *, bin_deg: float = 5.0
+) -> Path:
+    """Polar histogram of the exit yaw (at the apex) with the loop on and off, like the paper's Fig. exit (E).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> trials = {"loop_on": [{"yaw_at_apex_deg": 2.0}], "loop_off": [{"yaw_at_apex_deg": 20.0}]}
+    >>> plot_exit_yaw(trials, pathlib.Path(tempfile.mkdtemp()) / "e.png").suffix
+    '.png'
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from trackkit.atomic import atomic_path
+
+    fig = plt.figure(figsize=(4.2, 4.2))
+    ax = fig.add_subplot(projection="polar")
+    edges = np.radians(np.arange(-90.0, 90.0 + bin_deg, bin_deg))
+    for label, color in (("loop_on", "tab:red"), ("loop_off", "tab:blue")):
+        yaw = np.radians([r["yaw_at_apex_deg"] for r in trials.get(label, [])])
+        counts, _ = np.histogram(yaw, bins=edges)
+        ax.bar(edges[:-1], counts, width=np.diff(edges), align="edge", alpha=0.6, color=color,
+               label=f"yaw loop {'on' if label == 'loop_on' else 'off'} (n={len(yaw)})")  # fmt: skip
+    ax.set_thetamin(-90)
+    ax.set_thetamax(90)
+    ax.set_theta_zero_location("N")
+    ax.set_title("exit yaw at the apex (deg)", fontsize=9)
+    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, -0.15))
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=90)
+    plt.close(fig)
+    return path
