@@ -323,8 +323,12 @@ def _clean(metrics: dict[str, Any]) -> dict[str, Any]:
 
 def _notes(rows: list[dict[str, Any]], details: dict[str, Any]) -> list[str]:
     scored = [r for r in rows if r["kind"] == "prediction"]
-    within = [r["figure"] for r in scored if abs(r["pct_diff"]) <= 25]
-    outside = [f"{r['figure']} ({r['pct_diff']:+.0f} %)" for r in scored if not abs(r["pct_diff"]) <= 25]
+
+    def ok(r):  # a row's own target band when it has one (yaw rows), else ±25 %
+        return r["within_target"] if "within_target" in r else abs(r["pct_diff"]) <= 25
+
+    within = [r["figure"] for r in scored if ok(r)]
+    outside = [f"{r['figure']} ({r['pct_diff']:+.0f} %)" for r in scored if not ok(r)]
     ex = details["water_exit"]["truth"]
     notes = [
         f"predictions within ±25 %: {', '.join(within) or 'none'}",

@@ -89,9 +89,10 @@ def yaw_rows(
     """The paper-table rows ``turn_rate_deg_s``, ``exit_yaw_deg_loop_on``, ``exit_yaw_deg_loop_off``.
 
     Returns ``(rows, details)``; each row has ``key, figure, published, simulated,
-    pct_diff, point_and_instant, protocol, kind`` (all ``prediction``: no yaw
-    parameter is fitted). ``pct_diff`` of the banded rows is to the nearest band
-    edge (0 inside: on ≤ 6, off 11–33; turn 209 ± 25 %).
+    pct_diff, target, within_target, point_and_instant, protocol, kind`` (all
+    ``prediction``: no yaw parameter is fitted). ``pct_diff`` is to the published
+    value; ``target`` the issue's tolerance (turn 209 ± 25 %, on ≤ 6, off 11–33)
+    and ``within_target`` whether the simulated value meets it.
     """
     protocol, robot = load_run("turn", robot_path=robot_path, sets=sets)
     turn = simulate(protocol, robot)
@@ -100,30 +101,22 @@ def yaw_rows(
     on = float(np.mean([abs(r["yaw_at_apex_deg"]) for r in trials["loop_on"]]))
     off = float(np.mean([abs(r["yaw_at_apex_deg"]) for r in trials["loop_off"]]))
 
-    def band_pct(value: float, lo: float, hi: float, published: float) -> float:
-        edge = lo if value < lo else (hi if value > hi else value)
-        return 100.0 * (value - edge) / published
+    def row(key, figure, published, simulated, lo, hi, target, point, protocol):
+        return {
+            "key": key, "figure": figure, "published": published, "simulated": simulated,
+            "pct_diff": 100.0 * (simulated - published) / published, "target": target,
+            "within_target": bool(lo <= simulated <= hi), "point_and_instant": point,
+            "protocol": protocol, "kind": "prediction",
+        }  # fmt: skip
 
+    pub = TURN_PUBLISHED_DEG_S
     rows = [
-        {
-            "key": "turn_rate_deg_s", "figure": "turn rate (deg/s)", "published": TURN_PUBLISHED_DEG_S,
-            "simulated": rate, "pct_diff": 100.0 * (rate - TURN_PUBLISHED_DEG_S) / TURN_PUBLISHED_DEG_S,
-            "point_and_instant": "top-view reference point, max smoothed |d heading/dt|, rudder hard over",
-            "protocol": "turn", "kind": "prediction",
-        },
-        {
-            "key": "exit_yaw_deg_loop_on", "figure": "exit yaw, loop on (deg)", "published": EXIT_YAW_ON_DEG,
-            "simulated": on, "pct_diff": band_pct(on, 0.0, 6.0, EXIT_YAW_ON_DEG),
-            "point_and_instant": f"|yaw| at the flight apex, mean of {n} seeded trials (target <= 6)",
-            "protocol": "water_exit/rudder", "kind": "prediction",
-        },
-        {
-            "key": "exit_yaw_deg_loop_off", "figure": "exit yaw, yaw loop off (deg)",
-            "published": EXIT_YAW_OFF_DEG, "simulated": off,
-            "pct_diff": band_pct(off, 11.0, 33.0, EXIT_YAW_OFF_DEG),
-            "point_and_instant": f"|yaw| at the flight apex, mean of {n} seeded trials (target 11-33)",
-            "protocol": "water_exit/no_rudder", "kind": "prediction",
-        },
+        row("turn_rate_deg_s", "turn rate (deg/s)", pub, rate, 0.75 * pub, 1.25 * pub, "209 +- 25 %",
+            "top-view reference point, max smoothed |d heading/dt|, rudder hard over", "turn"),
+        row("exit_yaw_deg_loop_on", "exit yaw, loop on (deg)", EXIT_YAW_ON_DEG, on, 0.0, 6.0, "<= 6",
+            f"|yaw| at the flight apex, mean of {n} seeded trials", "water_exit/rudder"),
+        row("exit_yaw_deg_loop_off", "exit yaw, loop off (deg)", EXIT_YAW_OFF_DEG, off, 11.0, 33.0, "11-33",
+            f"|yaw| at the flight apex, mean of {n} seeded trials", "water_exit/no_rudder"),
     ]  # fmt: skip
     details = {
         "turn": {

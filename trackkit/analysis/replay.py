@@ -14,6 +14,11 @@ What the log does not say is taken as follows:
   phase run (consecutive samples of one phase) whose logged ``u`` is exactly 0
   throughout is taken as control off (listed in ``control_off_phases``).
 
+The yaw loop (:func:`trackkit.control.run_yaw`) is replayed against the logged
+rudder PWM the same way: loop on/off and the yaw target from the protocol's
+phases (``rudder``, ``yaw_target_deg``) when one is given; else a phase run whose
+logged rudder PWM is exactly 0 throughout is taken as loop off, the target as 0.
+
 Dropped packets are steps the firmware took and the log lost, so a log with
 drops cannot be replayed exactly; the quality report is part of the result.
 """
@@ -25,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from trackkit.config import Protocol, Robot
-from trackkit.control import FilterConfig, ImuMap, PidConfig, is_idle, run_filter, run_pid
+from trackkit.control import FilterConfig, ImuMap, PidConfig, is_idle, run_filter, run_pid, run_yaw
 from trackkit.trial import Trial
 
 RAW_COLUMNS = ("ax_counts", "ay_counts", "az_counts", "gx_counts", "gy_counts", "gz_counts")
@@ -54,6 +59,24 @@ def control_flags(trial: Trial, protocol: Protocol | None = None) -> tuple[np.nd
     return on, off_names
 
 
+def rudder_flags(trial: Trial, protocol: Protocol | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample yaw-loop flag and yaw target (deg): from the protocol, else from the logged PWM."""
+    phase = trial.data["phase"].astype(str).to_numpy()
+    on = np.zeros(len(phase), dtype=bool)
+    ref = np.zeros(len(phase))
+    if protocol is not None:
+        for ph in protocol.phases:
+            on[phase == ph.name] = ph.rudder
+            ref[phase == ph.name] = ph.yaw_target_deg or 0.0
+        return on, ref
+    pwm = trial.column("rudder_pct")
+    starts = np.flatnonzero(np.r_[True, phase[1:] != phase[:-1]]) if len(phase) else np.array([], int)
+    ends = np.r_[starts[1:], len(phase)]
+    for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+        on[a:b] = not np.all(pwm[a:b] == 0.0)
+    return on, ref
+
+
 def replay(
     trial: Trial,
     robot: Robot,
@@ -67,7 +90,8 @@ def replay(
     -------
     dict
         ``samples``, ``pitch_est_max_diff_deg``, ``pitch_est_rms_diff_deg``,
-        ``u_max_diff``, ``u_rms_diff``, ``accel_rejected`` (samples where the
+        ``u_max_diff``, ``u_rms_diff``, ``rudder_max_diff_pct``, ``rudder_rms_diff_pct``
+        (the yaw loop's signed PWM), ``accel_rejected`` (samples where the
         accelerometer was skipped), ``control_off_phases``, ``quality`` and the
         replayed arrays under ``trace`` (not JSON: drop it before printing).
 
@@ -95,18 +119,30 @@ def replay(
     )
     d_pitch = tr.pitch_est_deg - trial.column("pitch_est_deg")
     d_u = u - trial.column("u")
+    rud_on, yaw_ref = rudder_flags(trial, protocol)
+    yaw = run_yaw(t, raw, robot, rudder=rud_on, idle=idle, yaw_ref_deg=yaw_ref)
+    d_rud = yaw.rudder_pct - trial.column("rudder_pct")
     return {
         "samples": int(len(t)),
         "pitch_est_max_diff_deg": float(np.max(np.abs(d_pitch))),
         "pitch_est_rms_diff_deg": float(np.sqrt(np.mean(d_pitch**2))),
         "u_max_diff": float(np.max(np.abs(d_u))),
         "u_rms_diff": float(np.sqrt(np.mean(d_u**2))),
+        "rudder_max_diff_pct": float(np.max(np.abs(d_rud))),
+        "rudder_rms_diff_pct": float(np.sqrt(np.mean(d_rud**2))),
         "accel_rejected": int((~tr.accel_used).sum()),
         "control_off_phases": off_names,
         "tilt_gate_deg": cfg.tilt_gate_deg,
         "quality": trial.meta.extra.get("quality", {}),
-        "trace": {"t_s": t, "pitch_est_deg": tr.pitch_est_deg, "u": u, "accel_used": tr.accel_used},
+        "trace": {
+            "t_s": t,
+            "pitch_est_deg": tr.pitch_est_deg,
+            "u": u,
+            "accel_used": tr.accel_used,
+            "yaw_est_deg": yaw.yaw_est_deg,
+            "rudder_pct": yaw.rudder_pct,
+        },  # fmt: skip
     }
 
 
-__all__ = ["RAW_COLUMNS", "control_flags", "replay"]
+__all__ = ["RAW_COLUMNS", "control_flags", "replay", "rudder_flags"]

@@ -26,10 +26,11 @@ def replay(
     json: JsonOpt = False,
     out: OutOpt = None,
 ) -> None:
-    """Max and RMS difference between the replayed and the logged pitch_est and u.
+    """Max and RMS difference between the replayed and the logged pitch_est, u and rudder PWM.
 
     JSON keys: samples, pitch_est_max_diff_deg, pitch_est_rms_diff_deg, u_max_diff, u_rms_diff,
-    accel_rejected, control_off_phases, quality (dropped packets make exact replay impossible).
+    rudder_max_diff_pct, rudder_rms_diff_pct, accel_rejected, control_off_phases, quality (dropped
+    packets make exact replay impossible).
     """
     from trackkit.analysis.replay import replay as run_replay
     from trackkit.errors import InputError
