@@ -9,6 +9,8 @@ Run: ``python benchmarks/bench_sim.py [--runs 200] [--jobs 2]``. Prints medians.
   the engine's floor measured in the same run: bare ``space.step`` of the same
   body (same mass, moment, centre of gravity, step) with Pymunk's own velocity
   update.
+* The yaw degree of freedom's share (:mod:`sim2d.yaw`, on in every free-mount run):
+  the 5 s trial against the same trial with the yaw hook detached, same run.
 * A parameter sweep of ``--runs`` leaps in ``--jobs`` processes; target: 200 runs
   in < 60 s on 2 cores.
 """
@@ -62,6 +64,14 @@ def main() -> None:
     t_leap = median_time(lambda: simulate(leap, robot), args.repeats)
     t_leap5 = median_time(lambda: simulate(leap5, robot), args.repeats)
     t_nometrics = median_time(lambda: simulate(leap5, robot, metrics=False), args.repeats)
+    import sim2d.runner as runner_module
+
+    attach = runner_module.YawHook.for_world
+    runner_module.YawHook.for_world = classmethod(lambda cls, *a, **k: None)
+    try:
+        t_noyaw = median_time(lambda: simulate(leap5, robot, metrics=False), args.repeats)
+    finally:
+        runner_module.YawHook.for_world = attach
     steps5 = round(dur5 / res5.settings["physics_dt_s"])
     ours_us = t_nometrics / steps5 * 1e6
     floor_us = bare_step_us(robot, res5.settings["physics_dt_s"], steps5)
@@ -76,6 +86,11 @@ def main() -> None:
     print(
         f"per physics step (dt {res5.settings['physics_dt_s'] * 1000:g} ms, {steps5} steps, no metrics): "
         f"{ours_us:.1f} us vs bare pymunk space.step {floor_us:.2f} us -> {ours_us / floor_us:.0f}x the floor"
+    )
+
+    print(
+        f"yaw degree of freedom: 5 s trial {t_nometrics * 1000:.1f} ms with it, {t_noyaw * 1000:.1f} ms "
+        f"without (x{t_nometrics / t_noyaw:.2f})"
     )
 
     values = [round(0.9 + 0.2 * i / (args.runs - 1), 6) for i in range(args.runs)]

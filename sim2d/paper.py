@@ -374,11 +374,16 @@ def markdown(result: dict[str, Any]) -> str:
 
 
 def write_paper(result: dict[str, Any], out_dir: str | Path) -> list[Path]:
-    """Write ``paper.md`` and ``paper.json`` (atomically)."""
+    """Write ``paper.md``, ``paper.json`` and ``exit_yaw.png`` (atomically)."""
     from trackkit.atomic import write_json, write_text
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_text(out / "paper.md", "# sim2d vs the paper\n\n" + markdown(result) + "\n")
     write_json(out / "paper.json", {k: v for k, v in result.items() if k != "rows_text"})
-    return [out / "paper.md", out / "paper.json"]
+    files = [out / "paper.md", out / "paper.json"]
+    if "yaw" in result["details"]:  # the paper's Fig. exit (E): polar histogram of the exit yaw
+        from sim2d.yaw_report import plot_exit_yaw
+
+        files.append(plot_exit_yaw(result["details"]["yaw"]["exit_yaw_trials"], out / "exit_yaw.png"))
+    return files

@@ -46,6 +46,7 @@ the pitch plane.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,7 +55,7 @@ from sim2d.fluid import ellipsoid_added_mass
 from trackkit.config import Robot
 from trackkit.geometry import half_width_mm, hull_outline_mm, nose_from_ref_mm
 
-_N_STRIPS = 12
+_N_STRIPS = 6
 
 
 def rudder_normal_coefficient(alpha_rad: float, aspect_ratio: float, crossflow_cd: float) -> float:
@@ -269,7 +270,11 @@ class YawDof:
         hinge = [
             rudder_normal_coefficient(a, c.rudder_aspect, c.rudder_cdc) * _cp_fraction(a) for a in alphas
         ]
-        self._hinge_table = (np.array(hinge) * c.rudder_area_m2 * c.rudder_chord_m, alphas)
+        per_q = np.array(hinge) * c.rudder_area_m2 * c.rudder_chord_m  # hinge moment per pascal
+        self._hinge_table = (per_q.tolist(), alphas.tolist())
+        self._lag_dt = -1.0
+        self._lag = 0.0
+        self._strips = list(zip(c.strip_x_m, c.strip_k, strict=True))
 
     def _rudder_balance(self, q_pa: float, beta_r: float) -> float:
         """Deflection where the gearmotor's torque meets the flow's hinge moment."""
@@ -282,8 +287,11 @@ class YawDof:
             per_q, alphas = self._hinge_table
             if q_pa * per_q[-1] <= torque:
                 target = math.copysign(c.rudder_max_rad, pwm)
-            else:
-                alpha = float(np.interp(torque / q_pa, per_q, alphas))
+            else:  # invert the monotonic hinge-moment table
+                x = torque / q_pa
+                i = bisect_right(per_q, x)
+                f = (x - per_q[i - 1]) / (per_q[i] - per_q[i - 1])
+                alpha = alphas[i - 1] + f * (alphas[i] - alphas[i - 1])
                 target = math.copysign(alpha, pwm) - beta_r
         m = c.rudder_max_rad
         return m if target > m else (-m if target < -m else target)
@@ -295,19 +303,26 @@ class YawDof:
         and the two thrusters' shaft torques (N m)."""
         c = self.c
         u, v, r = u_m_s, self.v_m_s, self.r_rad_s
+        if phi <= 0.0 and phi_rudder <= 0.0 and q_top_nm == q_bot_nm:  # in flight: no yaw forces
+            self.moment_rudder_nm = self.moment_reaction_nm = 0.0
+            self.psi_rad += r * dt_s
+            return
         fy = 0.0
         moment = 0.0
         damp = 0.0
         kv = 0.0
         if phi > 0.0:
-            # strip cross-flow drag (linearised: -k |v_s| (v + r x))
-            for x, k in zip(self.c.strip_x_m, self.c.strip_k, strict=True):
-                vs = v + r * x
-                lin = phi * k * abs(vs)
-                kv += lin
-                fy -= lin * r * x
-                moment -= lin * x * v
-                damp += lin * x * x
+            # strip cross-flow drag (linearised: -k |v_s| (v + r x)); sums of k|v_s|, k|v_s| x, k|v_s| x²
+            s0 = s1 = s2 = 0.0
+            for x, k in self._strips:
+                lin = k * abs(v + r * x)
+                s0 += lin
+                s1 += lin * x
+                s2 += lin * x * x
+            kv += phi * s0
+            fy -= phi * s1 * r
+            moment -= phi * s1 * v
+            damp += phi * s2
             if c.base_added_kg_m > 0.0 and u > 0.0:
                 kb = phi * u * c.base_added_kg_m
                 kv += kb
@@ -322,7 +337,9 @@ class YawDof:
         beta = math.atan2(vr, u) if (u > 1e-3 or abs(vr) > 1e-3) else 0.0
         q_pa = 0.5 * c.rho_kg_m3 * (u * u + vr * vr) * phi_rudder
         target = self._rudder_balance(q_pa, beta)
-        self.delta_rad += (target - self.delta_rad) * (1.0 - math.exp(-dt_s / c.rudder_tau_s))
+        if dt_s != self._lag_dt:
+            self._lag_dt, self._lag = dt_s, 1.0 - math.exp(-dt_s / c.rudder_tau_s)
+        self.delta_rad += (target - self.delta_rad) * self._lag
         self.moment_rudder_nm = 0.0
         if q_pa > 0.0:
             f_r, m_r = rudder_moment_nm(c, self.delta_rad + beta, self.delta_rad, q_pa)
@@ -355,7 +372,7 @@ def shaft_torques_nm(thrust, u_m_s: float, duty_top: float, duty_bot: float, t_t
             out.append(0.0)
             continue
         full = thrust.thrust_n(u_m_s, d)
-        out.append(thrust.torque_nm(u_m_s, d) * (t_n / full) if full > 0 else 0.0)
+        out.append(thrust.torque_nm(u_m_s, d) * (t_n / full) if full > 0 else 0.0)  # the model's Q/T
     return out[0], out[1]
 
 
@@ -374,6 +391,9 @@ class YawHook:
         self._rud_x_mm = robot.thrusters.x_mm - r.length_mm / 2
         self._rud_l_mm, self._rud_h_mm = r.length_mm, r.height_mm
         self._cols: dict[str, list[float]] = {k: [] for k in self.COLUMNS}
+        self._ratio_key: tuple[float, float] | None = None
+        self._ratio = (0.0, 0.0)
+        self._ratio_u = 0.0
 
     COLUMNS = ("yaw_deg", "yaw_rate_deg_s", "rudder_deg", "rudder_pct")
 
@@ -395,7 +415,16 @@ class YawHook:
         span = max(self._rud_h_mm * abs(c) + self._rud_l_mm * abs(s), 2.0)
         phi_r = 0.5 - z_mm / span
         phi_r = 0.0 if phi_r < 0.0 else (1.0 if phi_r > 1.0 else phi_r)
-        q_top, q_bot = shaft_torques_nm(w.thrust, u, w.duty_top, w.duty_bot, w.thrust_top_n, w.thrust_bot_n)
+        t_top, t_bot = w.thrust_top_n, w.thrust_bot_n
+        if t_top > 0.0 or t_bot > 0.0:
+            # torque per thrust of each rotor, once per duty command (a loop tick) at the current speed
+            key = (w.duty_top, w.duty_bot)
+            if key != self._ratio_key or abs(u - self._ratio_u) > 0.05:
+                self._ratio_key, self._ratio_u = key, u
+                self._ratio = shaft_torques_nm(w.thrust, u, key[0], key[1], 1.0, 1.0)
+            q_top, q_bot = self._ratio[0] * t_top, self._ratio[1] * t_bot
+        else:
+            q_top = q_bot = 0.0
         self.dof.step(dt_s, u, w.submerged, phi_r, q_top, q_bot)
         return self.dof.r_rad_s
 

@@ -58,7 +58,8 @@ def test_reach_time_matches_the_estimate_trace():
 
 
 def test_paper_files_and_protocol_overrides_rejected(tmp_path, table):
-    md, js = write_paper(table, tmp_path)
+    md, js, polar = write_paper(table, tmp_path)
+    assert polar.name == "exit_yaw.png" and polar.stat().st_size > 1000
     assert md.read_text().startswith("# sim2d vs the paper") and "field exit height" in md.read_text()
     assert json.loads(js.read_text())["rows"][0]["figure"] == "leap apex (BL)"
     with pytest.raises(InputError, match="robot overrides only"):

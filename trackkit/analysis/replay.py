@@ -141,7 +141,7 @@ def replay(
             "accel_used": tr.accel_used,
             "yaw_est_deg": yaw.yaw_est_deg,
             "rudder_pct": yaw.rudder_pct,
-        },  # fmt: skip
+        },
     }
 
 
