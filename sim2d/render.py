@@ -35,6 +35,8 @@ def render_run(result: SimResult, path: str | Path, *, fps: float = 100.0, width
 
     data = result.track.data
     bl = result.robot.body.length_mm
+    if result.track.meta.view == "top":  # a horizontal-plane run (sim2d.plane)
+        return _render_top(result, Path(path), fps=fps, width_px=width_px)
     x0, x1 = float(data["x_mm"].min()) - bl, float(data["x_mm"].max()) + bl
     z0, z1 = min(float(data["z_mm"].min()), 0.0) - bl, max(float(data["z_mm"].max()), 0.0) + bl
     px_per_mm = width_px / max(x1 - x0, 1e-6)
@@ -89,4 +91,30 @@ def plot_runs(results: dict[str, SimResult], path: str | Path) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=90)
     plt.close(fig)
+    return path
+
+
+def _render_top(result: SimResult, path: Path, *, fps: float, width_px: int) -> Path:
+    """Top-view video of a horizontal-plane run (x right, y up on screen), truth beside it."""
+    from trackkit.atomic import atomic_path
+    from trackkit.vision.render import render_top_video
+
+    data = result.track.data
+    bl = result.robot.body.length_mm
+    x0, x1 = float(data["x_mm"].min()) - bl, float(data["x_mm"].max()) + bl
+    y0, y1 = float(data["y_mm"].min()) - bl, float(data["y_mm"].max()) + bl
+    px_per_mm = width_px / max(x1 - x0, 1e-6)
+    height_px = max(int(round((y1 - y0) * px_per_mm / 2)) * 2, 64)
+    truth = render_top_video(
+        data[["t_s", "x_mm", "y_mm", "heading_deg", "rudder_deg"]],
+        result.robot,
+        path,
+        fps=fps,
+        px_per_mm=px_per_mm,
+        size=(width_px, height_px),
+        seed=result.seed,
+    )
+    truth_path = path.with_name(path.name + ".truth.csv")
+    with atomic_path(truth_path) as tmp:
+        truth.to_csv(tmp, index=False)
     return path

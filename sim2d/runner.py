@@ -480,5 +480,5 @@ def write_outputs(result: SimResult, out_dir: str | Path, *, render: bool = Fals
     if render:
         from sim2d.render import render_run
 
-        paths["video"] = render_run(result, out / "side.mp4")
+        paths["video"] = render_run(result, out / f"{result.track.meta.view}.mp4")  # side or top
     return paths

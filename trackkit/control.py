@@ -1,4 +1,4 @@
-"""The firmware's pitch loop, once: complementary filter, PID and duty mixer.
+"""The firmware's pitch and yaw loops, once: complementary filter, PID, duty mixer, rudder PWM.
 
 The robot's firmware, the simulator (``sim2d``) and ``trackkit replay`` all run
 this module, so there is exactly one definition of the controller.
@@ -45,6 +45,12 @@ The pieces, as the firmware runs them at every loop step ``k``:
 
    with the ``robot.controller.limits["swim"|"exit"]`` pair; with motors off
    both duties are 0.
+
+5. **Yaw loop** (:class:`YawLoop`, :func:`run_yaw`; ``robot.controller.yaw``): the
+   gyro axis ``robot.imu.yaw_rate_axis`` integrated into the yaw angle, a PID
+   (:func:`pid_step`) on ``yaw - yaw_ref`` and the signed rudder PWM
+   ``-sat(u, ±pwm_max_pct)`` through the H-bridge (:func:`rudder_pwm`); on only in
+   phases with ``rudder = true``. :meth:`Firmware.step` runs it too.
 
 Two drivers share the same scalar cores (:func:`filter_step`, :func:`pid_step`,
 :func:`mix`), so they give identical numbers:

@@ -95,7 +95,8 @@ def sim(
     phases = ", ".join(f"{n}@{t:.2f}s" for n, t in result.events["phases"])
     typer.echo(f"phases: {phases}")
     if out is not None:
-        typer.echo(f"wrote {out}/track.csv, telemetry.csv, metrics.json" + (", side.mp4" if render else ""))
+        video = f", {result.track.meta.view}.mp4" if render else ""
+        typer.echo(f"wrote {out}/track.csv, telemetry.csv, metrics.json{video}")
 
 
 def _fmt(value: object) -> str:
