@@ -56,7 +56,7 @@ class PlaneWorld:
     >>> w = PlaneWorld(load_robot(), propeller_thrust(load_robot()))
     >>> w.duty_top = w.duty_bot = 0.24
     >>> for _ in range(500):
-    ...     w.step(0.002)
+    ...     _ = w.step(0.002)
     >>> w.body.velocity.x > 0.3, abs(w.body.angle) < 1e-9
     (True, True)
     """
