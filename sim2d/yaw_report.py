@@ -8,9 +8,13 @@
   uncontrolled exit "yawed away from the exit plane at the apex"); in flight
   nothing damps the yaw rate the body left the water with. ``ψ`` at full exit
   (hull out of the water) is kept in the details.
-* **Turn rate** (paper: "turns at 209 deg per second"): ``turn`` protocol
-  (horizontal plane, 24 % duty, rudder hard over by a yaw-target step), the
-  top-view metric ``max_turn_rate_deg_s`` of ``trackkit track --view top``.
+* **Turn rate** (paper: "swims at 13.9 BL/s and turns at 209 deg per second,
+  corresponding to the upper limits reported": a peak capability, like the top
+  speed): ``turn`` protocol case ``full`` (horizontal plane, full duty, rudder
+  hard over by a yaw-target step), the top-view metric ``max_turn_rate_deg_s``
+  of ``trackkit track --view top``. The 24 % duty turn (case ``cruise24``, the
+  paper's free-swimming duty) is in the details: the rate scales about with the
+  speed.
 
 :func:`yaw_rows` gives the three rows of ``trackkit sim paper`` (``key``,
 ``published``, ``simulated``, ``pct_diff``, ``kind``, ...); :func:`plot_exit_yaw`
@@ -94,9 +98,11 @@ def yaw_rows(
     value; ``target`` the issue's tolerance (turn 209 ± 25 %, on ≤ 6, off 11–33)
     and ``within_target`` whether the simulated value meets it.
     """
-    protocol, robot = load_run("turn", robot_path=robot_path, sets=sets)
-    turn = simulate(protocol, robot)
-    rate = float(turn.metrics["max_turn_rate_deg_s"])
+    turns = {}
+    for case in ("full", "cruise24"):
+        protocol, robot = load_run("turn", case=case, robot_path=robot_path, sets=sets)
+        turns[case] = simulate(protocol, robot)
+    rate = float(turns["full"].metrics["max_turn_rate_deg_s"])
     trials = exit_yaw_trials(n=n, robot_path=robot_path, sets=sets)
     on = float(np.mean([abs(r["yaw_at_apex_deg"]) for r in trials["loop_on"]]))
     off = float(np.mean([abs(r["yaw_at_apex_deg"]) for r in trials["loop_off"]]))
@@ -112,7 +118,8 @@ def yaw_rows(
     pub = TURN_PUBLISHED_DEG_S
     rows = [
         row("turn_rate_deg_s", "turn rate (deg/s)", pub, rate, 0.75 * pub, 1.25 * pub, "209 +- 25 %",
-            "top-view reference point, max smoothed |d heading/dt|, rudder hard over", "turn"),
+            "top-view reference point, max smoothed |d heading/dt|, full duty, rudder hard over",
+            "turn/full"),
         row("exit_yaw_deg_loop_on", "exit yaw, loop on (deg)", EXIT_YAW_ON_DEG, on, 0.0, 6.0, "<= 6",
             f"|yaw| at the flight apex, mean of {n} seeded trials", "water_exit/rudder"),
         row("exit_yaw_deg_loop_off", "exit yaw, loop off (deg)", EXIT_YAW_OFF_DEG, off, 11.0, 33.0, "11-33",
@@ -120,8 +127,8 @@ def yaw_rows(
     ]  # fmt: skip
     details = {
         "turn": {
-            "metrics": {k: v for k, v in turn.metrics.items() if k != "definitions"},
-            "truth": turn.truth,
+            case: {"metrics": {k: v for k, v in r.metrics.items() if k != "definitions"}, "truth": r.truth}
+            for case, r in turns.items()
         },
         "exit_yaw_trials": trials,
     }
