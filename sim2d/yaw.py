@@ -297,18 +297,26 @@ class YawDof:
         return m if target > m else (-m if target < -m else target)
 
     def step(
-        self, dt_s: float, u_m_s: float, phi: float, phi_rudder: float, q_top_nm: float, q_bot_nm: float
+        self,
+        dt_s: float,
+        u_m_s: float,
+        phi: float,
+        phi_rudder: float,
+        q_top_nm: float,
+        q_bot_nm: float,
+        fy_ext_n: float = 0.0,
+        moment_ext_nm: float = 0.0,
     ) -> None:
         """Advance ``dt_s`` at forward speed ``u_m_s``, wetted fractions of the hull and the rudder,
-        and the two thrusters' shaft torques (N m)."""
+        the two thrusters' shaft torques (N m) and any other lateral force and yaw moment (the tether)."""
         c = self.c
         u, v, r = u_m_s, self.v_m_s, self.r_rad_s
-        if phi <= 0.0 and phi_rudder <= 0.0 and q_top_nm == q_bot_nm:  # in flight: no yaw forces
+        if phi <= 0.0 and phi_rudder <= 0.0 and q_top_nm == q_bot_nm and not (fy_ext_n or moment_ext_nm):
             self.moment_rudder_nm = self.moment_reaction_nm = 0.0
             self.psi_rad += r * dt_s
             return
-        fy = 0.0
-        moment = 0.0
+        fy = fy_ext_n
+        moment = moment_ext_nm
         damp = 0.0
         kv = 0.0
         if phi > 0.0:

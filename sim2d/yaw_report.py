@@ -35,6 +35,7 @@ from sim2d.sweep import load_run
 #: Standard deviation of the seeded initial yaw perturbation (deg).
 YAW0_SIGMA_DEG = 1.0
 TURN_PUBLISHED_DEG_S = 209.0
+TOP_SPEED_BL_S = 13.9
 EXIT_YAW_ON_DEG, EXIT_YAW_OFF_DEG = 3.0, 22.0
 
 
@@ -125,7 +126,12 @@ def yaw_rows(
         row("exit_yaw_deg_loop_off", "exit yaw, loop off (deg)", EXIT_YAW_OFF_DEG, off, 11.0, 33.0, "11-33",
             f"|yaw| at the flight apex, mean of {n} seeded trials", "water_exit/no_rudder"),
     ]  # fmt: skip
+    full = turns["full"]
     details = {
+        # degrees of heading per body length travelled at the speed before the turn: the rudder's
+        # authority with the speed taken out (the paper's 209 deg/s beside its 13.9 BL/s: 15.0)
+        "turn_deg_per_bl": rate / full.truth["speed_before_turn_bl_s"],
+        "paper_turn_deg_per_bl": TURN_PUBLISHED_DEG_S / TOP_SPEED_BL_S,
         "turn": {
             case: {"metrics": {k: v for k, v in r.metrics.items() if k != "definitions"}, "truth": r.truth}
             for case, r in turns.items()

@@ -74,6 +74,7 @@ Examples
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
@@ -358,6 +359,13 @@ class Firmware:
         self.tilt_rejected_s = 0.0
         self.t_s: float | None = None
         self.yaw = YawLoop(robot)
+
+    def __copy__(self) -> Firmware:
+        """A copy with its own yaw-loop state (a shallow copy would share the :class:`YawLoop`)."""
+        clone = object.__new__(Firmware)
+        clone.__dict__.update(self.__dict__)
+        clone.yaw = copy.copy(self.yaw)
+        return clone
 
     def step(
         self,
