@@ -184,3 +184,14 @@ def test_replay_of_simulated_telemetry_reproduces_the_rudder_command(tmp_path):
     steps = [fw.step(float(t), raw[k], base_duty_pct=0.0, pitch_ref_deg=0.0, rudder=bool(on[k])).rudder_pct
              for k, t in enumerate(log.t_s)]  # fmt: skip
     assert np.array_equal(steps, run_yaw(log.t_s, raw, robot, rudder=on).rudder_pct)
+
+
+def test_a_copied_firmware_has_its_own_yaw_state():
+    import copy
+
+    fw = Firmware(load_robot())
+    fw.step(0.0, gyro_z(10.0), base_duty_pct=0.0, pitch_ref_deg=0.0, rudder=True)
+    preview = copy.copy(fw)
+    preview.step(0.01, gyro_z(10.0), base_duty_pct=0.0, pitch_ref_deg=0.0, rudder=True)
+    assert preview.yaw.yaw_deg == pytest.approx(0.1) and fw.yaw.yaw_deg == 0.0
+    assert fw.step(0.01, gyro_z(10.0), base_duty_pct=0.0, pitch_ref_deg=0.0, rudder=True).yaw_est_deg == 0.1
