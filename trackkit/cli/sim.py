@@ -133,7 +133,12 @@ def _sweep(protocol, case, robot, sets, seed, spec, jobs, out, json, quiet) -> N
     if json:
         print_json(doc)
         return
-    cols = (key,) + ROW_KEYS
+    first = rows[0] if rows else {}
+    if "leap_height_bl" in first or not first:
+        shown = list(ROW_KEYS)
+    else:  # a top-view (horizontal-plane) run: its own metrics
+        shown = [k for k in first if k != key and not k.startswith("truth_")]
+    cols = (key, *shown)
     typer.echo(text_table([{c: _fmt(r.get(c)) for c in cols} for r in rows]))
 
 
