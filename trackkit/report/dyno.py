@@ -3,8 +3,10 @@
 :func:`write_session_report` writes, into one folder,
 
 * ``dyno_report.md`` — the run table (thrust mean ± sd over pulses, current,
-  power, thrust per ampere and per watt, the model's bollard thrust and the
-  measured/model ratio), the calibration (residuals, flagged masses), warnings;
+  power, thrust per ampere and per watt; beside them the electrical model's
+  thrust, measured/model ratio, current, gf/A and gf/W at the run's voltage,
+  and the paper's nominal-line thrust), the calibration (residuals, flagged
+  masses), data and model warnings;
 * ``dyno_results.json`` — the ``trackkit dyno --json`` result;
 * ``dyno_trace_<log>.png`` per run — thrust (baseline-subtracted per pulse) and
   current against time, the relay pulses, rest windows and settled windows
@@ -13,7 +15,9 @@
   (:func:`trackkit.dyno.thrust_trace`: ``t_s, thrust_gf, current_a, voltage_v,
   power_w, relay, flag``) with its metadata sidecar;
 * ``dyno_thrust_vs_diameter.png`` — the measured runs (mean ± sd) over the
-  model's torque-matched curves for Z = 2 and 3, with the paper's points.
+  model's torque-matched curves for Z = 2 and 3, with the paper's points;
+* ``dyno_electrics_vs_diameter.png`` — the measured current and gf/W per run
+  over the model's curves (fitted motor at the session's mean voltage).
 
 :func:`write_thrust_stand_report` does the same for an RCbenchmark export.
 """
@@ -32,6 +36,7 @@ from trackkit.dyno import RunResult, SessionResult, thrust_trace
 from trackkit.propeller import bollard_sweep
 from trackkit.report.propeller import (
     PAPER_MEASURED_GF,
+    electrics_figure,
     model_figures,
     save_figure,
     thrust_diameter_figure,
@@ -52,6 +57,10 @@ RUN_COLUMNS = (
     "thrust_gf_per_w",
     "model_thrust_gf",
     "measured_over_model",
+    "model_current_a",
+    "model_thrust_gf_per_a",
+    "model_thrust_gf_per_w",
+    "model_nominal_thrust_gf",
 )
 
 
@@ -133,13 +142,21 @@ def _baseline_mid(p) -> float:
 
 
 def measured_model_figure(result: SessionResult, path: Path, *, motor: Any) -> Path:
-    """Measured thrust (mean ± sd over pulses) vs diameter over the model curves and the paper's points."""
+    """Measured thrust (mean ± sd over pulses) vs diameter over the model curves and the paper's points.
+
+    The curves are the robot's fitted motor (:class:`trackkit.motor.DCMotor`,
+    from ``motor``, the robot's ``[motor]``) at the session's mean run voltage.
+    """
+    from trackkit.motor import DCMotor
+
     geometry = {(r.spec.pitch_ratio, r.spec.area_ratio) for r in result.runs}
     pd_, ae = sorted(geometry)[0]
     d = np.linspace(10.0, 30.0, 81)
     blades = sorted({r.spec.blades for r in result.runs} | {2, 3})
+    volts = float(np.mean([r.model.voltage_v for r in result.runs]))
+    line = DCMotor.from_config(motor).torque_line(volts)
     sweeps = {
-        z: bollard_sweep(d, blades=z, pitch_ratio=pd_, area_ratio=ae, motor=motor)
+        z: bollard_sweep(d, blades=z, pitch_ratio=pd_, area_ratio=ae, motor=line)
         for z in blades
         if z in (2, 3)
     }
@@ -158,10 +175,33 @@ def measured_model_figure(result: SessionResult, path: Path, *, motor: Any) -> P
             {"blades": z, "diameter_mm": dm, "thrust_gf": gf, "label": "paper"}
             for (z, dm), gf in PAPER_MEASURED_GF.items()
         ]
-    title = f"Measured vs model bollard thrust (P/D {pd_:g}, AE/A0 {ae:g})"
+    title = f"Measured vs model bollard thrust (P/D {pd_:g}, AE/A0 {ae:g}; fitted motor at {volts:.2f} V)"
     if len(geometry) > 1:
         title += f"; model curves for the first of {len(geometry)} geometries"
     return thrust_diameter_figure(path, sweeps, measured=measured, title=title)
+
+
+def measured_electrics_figure(result: SessionResult, path: Path, *, motor: Any) -> Path:
+    """Measured current and gf/W per run over the fitted motor's curves at the session's mean voltage."""
+    from trackkit.motor import DCMotor, sweep
+
+    geometry = sorted({(r.spec.pitch_ratio, r.spec.area_ratio) for r in result.runs})
+    pd_, ae = geometry[0]
+    volts = float(np.mean([r.model.voltage_v for r in result.runs]))
+    rows = sweep(
+        np.linspace(10.0, 30.0, 81),
+        motor=DCMotor.from_config(motor),
+        voltage_v=volts,
+        pitch_ratio=pd_,
+        area_ratio=ae,
+    )
+    measured = [
+        {k: d[k] for k in ("blades", "diameter_mm", "current_a", "thrust_gf_per_w")}
+        | {"label": "this session"}
+        for d in (r.to_dict() for r in result.runs)
+    ]
+    title = f"Measured vs model current and gf/W (P/D {pd_:g}, AE/A0 {ae:g}; fitted motor at {volts:.2f} V)"
+    return electrics_figure(path, rows, measured=measured, title=title)
 
 
 def session_markdown(result: SessionResult, figures: list[Path]) -> str:
@@ -174,8 +214,10 @@ def session_markdown(result: SessionResult, figures: list[Path]) -> str:
         f"Session `{s.source}`" + (f", protocol `{s.protocol}`" if s.protocol else "") + ".",
         "Thrust: robust mean over the settled part of each pulse after subtracting a zero interpolated "
         "between the rest windows before and after it; run values are mean ± sd over pulses. Model: "
-        "Wageningen B-series torque match at J = 0 on the robot's nominal motor line "
-        "(Rn(0.75R) ~ 1e4–1e5, far below the regression's basis: an extrapolation).",
+        "Wageningen B-series torque match at J = 0 on the robot's fitted DC motor (trackkit.motor: "
+        "Kt = Ke, R, I0) at each run's measured voltage; `model_nominal_thrust_gf` on the paper's "
+        "nominal 1.8 mN·m / 45 krpm line (Rn(0.75R) ~ 1e4–1e5, far below the regression's basis: "
+        "an extrapolation).",
         "",
         markdown_table(run_rows(result)),
         "",
@@ -206,7 +248,21 @@ def session_markdown(result: SessionResult, figures: list[Path]) -> str:
         ]
     else:
         lines.append(f"Given: {cal.counts_per_gram:.6g} counts/g.")
+    fit = result.motor_fit
+    if fit is not None:
+        lines += [
+            "",
+            "## Motor constants fitted to this session",
+            "",
+            f"Kt = Ke = {fit.kt_nm_per_a * 1e3:.4g} mN·m/A and I0 = {fit.no_load_current_a:.4g} A "
+            f"(line I = I0 + Q/Kt over {', '.join(f'`{n}`' for n in fit.runs_kt)}, Q from each run's thrust "
+            f"by the B-series at J = 0); R = {fit.resistance_ohm:.4g} Ω (V − Ke ω = I R over "
+            f"{', '.join(f'`{n}`' for n in fit.runs_r)}). The model columns use the robot's "
+            "`[motor]` constants.",
+        ]
     warnings = [f"- `{r.spec.file}`: {w}" for r in result.runs for w in r.warnings]
+    warnings += [f"- motor fit: {w}" for w in result.motor_fit_warnings]
+    warnings += [f"- `{r.spec.file}`: model: {w}" for r in result.runs for w in r.model_warnings]
     rejected = [f"`{r.spec.file}` {r.analysis.rejected}" for r in result.runs]
     lines += ["", "## Data quality", "", "Rejected HX711 samples: " + ", ".join(rejected) + "."]
     lines += ["", *(warnings or ["No warnings."]), "", "## Figures", ""]
@@ -220,7 +276,10 @@ def write_session_report(result: SessionResult, out_dir: str | Path, *, robot: A
 
     out = Path(out_dir)
     robot = robot if robot is not None else load_robot()
-    figures = [measured_model_figure(result, out / "dyno_thrust_vs_diameter.png", motor=robot.motor)]
+    figures = [
+        measured_model_figure(result, out / "dyno_thrust_vs_diameter.png", motor=robot.motor),
+        measured_electrics_figure(result, out / "dyno_electrics_vs_diameter.png", motor=robot.motor),
+    ]
     traces = []
     for run in result.runs:
         stem = Path(run.spec.file).stem
@@ -323,6 +382,7 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
 
 __all__ = [
     "demo_section",
+    "measured_electrics_figure",
     "measured_model_figure",
     "run_rows",
     "session_markdown",
