@@ -15,6 +15,7 @@ from sim2d.yaw import (
 )
 from trackkit.config import load_protocol, load_robot
 from trackkit.control import Firmware, YawConfig, YawLoop, rudder_pwm, run_yaw
+from trackkit.errors import InputError
 
 
 def gyro_z(rate_deg_s: float) -> tuple[int, int, int, int, int, int]:
@@ -29,11 +30,15 @@ def test_constant_yaw_rate_integrates_to_rate_times_time():
            for k in range(len(t))]  # fmt: skip
     assert yaw[0] == 0.0
     assert np.allclose(yaw, 10.0 * t, atol=1e-9)  # 1310 counts = 10 deg/s exactly
-    # the axis and sign come from robot.imu.yaw_rate_axis
-    flipped = YawLoop(load_robot(overrides={"imu.yaw_rate_axis": "-gz"}))
-    flipped.step(0.0, gyro_z(10.0), idle=False, enabled=False, yaw_ref_deg=0.0)
-    yaw = flipped.step(0.01, gyro_z(10.0), idle=False, enabled=False, yaw_ref_deg=0.0)[0]
+    # the axis and sign come from robot.imu.yaw_rate_axis: a board mounted with its x up and y forward
+    mount = {"imu.accel_pitch_x": "+ay", "imu.accel_pitch_z": "+ax", "imu.pitch_rate_axis": "-gz",
+             "imu.yaw_rate_axis": "+gx"}  # fmt: skip
+    remounted = YawLoop(load_robot(overrides=mount))
+    remounted.step(0.0, (0, 0, 0, -1310, 0, 1310), idle=False, enabled=False, yaw_ref_deg=0.0)
+    yaw = remounted.step(0.01, (0, 0, 0, -1310, 0, 1310), idle=False, enabled=False, yaw_ref_deg=0.0)[0]
     assert yaw == pytest.approx(-0.1)
+    with pytest.raises(InputError, match="yaw_rate_axis"):
+        load_robot(overrides={"imu.yaw_rate_axis": "-gz"})
     # while idle the bias adapts, so a constant rate is absorbed
     idle = YawLoop(robot)
     for k in range(3000):
