@@ -33,6 +33,7 @@ from sim2d.imu import Mpu6050
 from sim2d.thrusters import ThrustSource, propeller_thrust
 from sim2d.yaw import YawDof, shaft_torques_nm
 from trackkit.config import Protocol, Robot
+from trackkit.constants import G_M_S2
 from trackkit.control import Firmware, is_idle
 from trackkit.errors import InputError
 from trackkit.trial import make_trial
@@ -42,7 +43,6 @@ TRACK_COLUMNS = (
     "turn_rate_deg_s", "rudder_deg", "rudder_pct", "duty_top_pct", "duty_bot_pct",
     "thrust_top_gf", "thrust_bot_gf",
 )  # fmt: skip
-_G = 9.80665
 
 
 class PlaneWorld:
@@ -207,8 +207,8 @@ def simulate_plane(
             speed = math.hypot(vx, vy)
             values = (
                 t, x, y, hd, vx, vy, speed, speed * 1000.0 / bl, r, math.degrees(world.dof.delta_rad),
-                out.rudder_pct, out.duty_top_pct, out.duty_bot_pct, world.thrust_top_n / (_G * 1e-3),
-                world.thrust_bot_n / (_G * 1e-3),
+                out.rudder_pct, out.duty_top_pct, out.duty_bot_pct, world.thrust_top_n / (G_M_S2 * 1e-3),
+                world.thrust_bot_n / (G_M_S2 * 1e-3),
             )  # fmt: skip
             for key, value in zip(TRACK_COLUMNS, values, strict=True):
                 cols[key].append(value)

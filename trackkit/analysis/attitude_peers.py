@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-G_M_S2 = 9.80665
+from trackkit.constants import G_M_S2
+
 INSTALL_HINT = "install the optional extra: pip install 'trackkit[peers]' (ahrs, imufusion)"
 
 
