@@ -200,3 +200,18 @@ def test_a_copied_firmware_has_its_own_yaw_state():
     preview.step(0.01, gyro_z(10.0), base_duty_pct=0.0, pitch_ref_deg=0.0, rudder=True)
     assert preview.yaw.yaw_deg == pytest.approx(0.1) and fw.yaw.yaw_deg == 0.0
     assert fw.step(0.01, gyro_z(10.0), base_duty_pct=0.0, pitch_ref_deg=0.0, rudder=True).yaw_est_deg == 0.1
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ({"yaw.reaction_yaw_sign": 2}, "reaction_yaw_sign 1 or -1"),
+        ({"rudder.response_time_s": 0.0}, "rudder.response_time_s"),
+        ({"controller.yaw.pwm_max_pct": 150.0}, "controller.yaw.pwm_max_pct"),
+        ({"rudder.cn_deflection_deg": [0.0, 30.0]}, "both cn_deflection_deg and cn_yaw"),
+    ],
+)
+def test_bad_yaw_config_is_one_line_input_error(override, message):
+    with pytest.raises(InputError, match=message) as err:
+        load_robot(overrides=override)
+    assert "\n" not in str(err.value)

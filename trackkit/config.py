@@ -227,6 +227,11 @@ class YawHydro:
     reaction_scale: float = 1.0
     damping_linear_nm_s: float = 1.5e-5
 
+    def check(self) -> str | None:
+        if self.reaction_yaw_sign not in (1, -1):
+            return f"expected reaction_yaw_sign 1 or -1, found {self.reaction_yaw_sign}"
+        return None
+
 
 _AXES = ("+ax", "-ax", "+ay", "-ay", "+az", "-az")
 _GYRO_AXES = ("+gx", "-gx", "+gy", "-gy", "+gz", "-gz")

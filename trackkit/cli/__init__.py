@@ -24,6 +24,7 @@ def build_app() -> typer.Typer:
     quiet_process()  # the CLI owns the process: OpenCV's log and numpy's RuntimeWarnings off
     app = typer.Typer(
         name="trackkit",
+        cls=common.OneLineGroup,
         help="Experiment data and video tracking for the palm-scale swim-and-breach robot.",
         no_args_is_help=True,
         add_completion=False,

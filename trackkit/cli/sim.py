@@ -40,7 +40,7 @@ def sim(
             help="KEY=VALUE; phase./initial./protocol. keys go to the protocol, others to the robot.",
         ),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="IMU noise/bias seed.")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="IMU noise/bias seed (>= 0).")] = 0,
     sweep: Annotated[
         str | None, typer.Option("--sweep", help="KEY=START:STOP:STEP: one run per value, in parallel.")
     ] = None,
@@ -135,14 +135,24 @@ def _sweep(protocol, case, robot, sets, seed, spec, jobs, out, json, quiet) -> N
         write_json(Path(out) / "sweep.json", doc)
     if json:
         print_json(doc)
-        return
-    first = rows[0] if rows else {}
-    if "leap_height_bl" in first or not first:
-        shown = list(ROW_KEYS)
-    else:  # a top-view (horizontal-plane) run: its own metrics
-        shown = [k for k in first if k != key and not k.startswith("truth_")]
-    cols = (key, *shown)
-    typer.echo(text_table([{c: _fmt(r.get(c)) for c in cols} for r in rows]))
+    else:
+        ok = next((r for r in rows if r.get("status") != "failed"), {})
+        if "leap_height_bl" in ok or not ok:
+            shown = list(ROW_KEYS)
+        else:  # a top-view (horizontal-plane) run: its own metrics
+            skip = {key, "status", "error"}
+            shown = [k for k in ok if k not in skip and not k.startswith("truth_")]
+        cols = (key, *shown, "status")
+        typer.echo(text_table([{c: _fmt(r.get(c)) for c in cols} for r in rows]))
+    failed = [r for r in rows if r.get("status") == "failed"]
+    if failed:
+        first = failed[0]
+        typer.echo(
+            f"error: {len(failed)} of {len(rows)} sweep values failed ({key} = "
+            f"{', '.join(_fmt(r[key]) for r in failed)}); the first: {first['error']}",
+            err=True,
+        )
+        raise typer.Exit(code=1)
 
 
 def _paper(robot, sets, seed, out, json, quiet) -> None:
