@@ -6,7 +6,8 @@ Pipeline (one pass over the video, frames streamed):
    first frames (:mod:`trackkit.vision.background`); water line given, detected in
    it (``auto``) or absent.
 2. **Segmentation and association** (:mod:`trackkit.vision.segment`): each frame is
-   searched only in a window around the position predicted from the last two
+   opened with a disc of :func:`open_px_for` (a fraction of the body's width in px: the
+   tether and splash are cut off), searched only in a window around the position predicted from the last two
    measurements (constant velocity); a component is accepted only within the gate
    ``max_speed_bl_s × size / fps`` (+ 10 % of the size) of the prediction, the size
    being the body length in px when the scale is known, else the region's length
@@ -35,17 +36,22 @@ Pipeline (one pass over the video, frames streamed):
    flagged ``interpolated``; longer runs are flagged ``lost`` and split the track into
    ``segment``s; metrics use the longest segment. Frames whose region touches the
    image border are flagged ``edge``.
-7. **Derivatives**: Savitzky–Golay (:mod:`trackkit.analysis.kinematics`) per segment;
+7. **Self-check** (:mod:`trackkit.vision.quality`): a per-frame shape-fit ``score``
+   (robot: the silhouette's area and second moments at the scale; blob: the track's own);
+   detections that do not fit or jump are dropped before step 6, so a wrong lock is
+   ``lost``/``interpolated``, never ``ok``; a run ``verdict`` and warnings.
+8. **Derivatives**: Savitzky–Golay (:mod:`trackkit.analysis.kinematics`) per segment;
    the window is in the trial metadata and the metric definitions.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import statistics
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import cv2
 import numpy as np
@@ -59,21 +65,50 @@ from trackkit.errors import InputError
 from trackkit.trial import Trial, make_trial
 from trackkit.vision.background import buffer_frames, detect_waterline, median_background
 from trackkit.vision.calibrate import read_calibration
-from trackkit.vision.segment import BLUR_KSIZE, BLUR_PX, Blob, Candidates, candidates, disc, measure
+from trackkit.vision.quality import (
+    SCORE_MIN,
+    SIGMA_BLOB,
+    SIGMA_ROBOT,
+    RunFacts,
+    ShapeModel,
+    jump_outliers,
+    principal_moments,
+    run_warnings,
+    shape_scores,
+    short_runs,
+    waterline_spans_frame,
+)
+from trackkit.vision.segment import (
+    BLUR_KSIZE,
+    BLUR_PX,
+    Blob,
+    Candidates,
+    _grey_median,
+    candidates,
+    disc,
+    fast_median,
+    measure,
+)
+from trackkit.vision.sequence import open_source
 from trackkit.vision.silhouette import silhouette_moments
-from trackkit.vision.source import VideoSource
 
 VIEWS = ("side", "top")
 #: In large frames a confirmed lone target is followed in a window around its prediction; the
 #: whole ROI is then scanned (at reduced resolution) every this many frames for new targets.
 SCAN_EVERY = 10
 TARGETS = ("robot", "blob")
-POLARITIES = ("dark", "bright", "auto")
+POLARITIES = ("dark", "bright", "either", "auto")
+#: Attachments thinner than this fraction of the body's width in the view are cut off (opening).
+#: The side outline is 50 mm tall, the top one 15 mm wide: 7 mm and 3 mm, at or above the
+#: thickest tether (3 mm); larger discs eat the hull's tapered ends and cost accuracy (on the
+#: 1280×720 benchmark at 1.85 px/mm: p95 0.60 px with 13 px, 2.85 px with 18 px; a 2 mm
+#: tether to the border at 1.4 px/mm: median 0.77 px with 10 px, 2.1 px with 7 px).
+OPEN_FRACTION = {"side": 0.14, "top": 0.2}
 
 
-@dataclass
+@dataclass(frozen=True)
 class TrackOptions:
-    """What the user told the tracker (see ``trackkit track --help``)."""
+    """What the user told the tracker (see ``trackkit track --help``); never changed by tracking."""
 
     view: str = "side"
     target: str = "robot"
@@ -88,7 +123,8 @@ class TrackOptions:
     max_speed_bl_s: float = 150.0
     max_gap: int = 5
     smoother: Smoother = field(default_factory=Smoother)
-    open_px: int | None = None  # None: 3 px, or 2.5 mm (the rudder and tether are thinner) when scaled
+    open_px: int | None = None  # None: OPEN_FRACTION of the body's width when scaled, else 3 px
+    init: tuple[float, float, int | None] | None = None  # --init X,Y[@FRAME]: the target is there
 
     def validate(self) -> None:
         """Reject impossible option values with one-line errors."""
@@ -104,10 +140,55 @@ class TrackOptions:
             raise InputError("--px-per-mm and --calib: expected at most one scale, found both")
         if isinstance(self.waterline, str) and self.waterline not in ("auto", "none"):
             raise InputError(f"--waterline: expected auto or none, found {self.waterline!r}")
+        if self.init is not None and self.init[2] is not None and self.init[2] < self.start:
+            raise InputError(f"--init: expected a frame >= --start {self.start}, found {self.init[2]}")
         if self.roi is not None:
             x0, y0, x1, y1 = self.roi
             if x1 <= x0 or y1 <= y0 or x0 < 0 or y0 < 0:
                 raise InputError(f"--roi: expected X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1, found {self.roi}")
+
+
+def parse_init(text: str | None) -> tuple[float, float, int | None] | None:
+    """``"312,140@25"`` -> (312.0, 140.0, 25); without ``@FRAME`` the frame is None (the first).
+
+    Examples
+    --------
+    >>> parse_init("312,140@25")
+    (312.0, 140.0, 25)
+    >>> parse_init("10.5,20")
+    (10.5, 20.0, None)
+    """
+    if text is None:
+        return None
+    point, _, frame = text.partition("@")
+    try:
+        x, y = (float(v) for v in point.split(","))
+        k = int(frame) if frame else None
+    except ValueError:
+        raise InputError(f"--init: expected X,Y or X,Y@FRAME (pixels, frame index), found {text!r}") from None
+    if k is not None and k < 0:
+        raise InputError(f"--init: expected a frame index >= 0, found {k}")
+    return x, y, k
+
+
+def open_px_for(robot: Robot | None, view: str, px_per_mm: float | None, target: str) -> int:
+    """Diameter (px) of the opening that cuts attachments off the body before it is measured.
+
+    :data:`OPEN_FRACTION` of the robot's hull width in this view, in pixels (never
+    a fixed number of mm): a tether of 1–3 mm, the rudder, splash sheets and
+    droplets are thinner and go; the body stays. Without a scale (or for
+    ``--target blob``): 3 px.
+
+    Examples
+    --------
+    >>> from trackkit.config import load_robot
+    >>> open_px_for(load_robot(), "side", 1.4, "robot"), open_px_for(None, "side", None, "blob")
+    (10, 3)
+    """
+    if not (px_per_mm and target == "robot" and robot is not None):
+        return 3
+    width_mm = (robot.hull.side if view == "side" else robot.hull.top).max_width_mm
+    return max(3, int(round(OPEN_FRACTION[view] * width_mm * px_per_mm)))
 
 
 def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
@@ -173,6 +254,12 @@ class SilhouetteOffset:
     up_px: float
     lambda1_px2: float
     skew_sign: float
+    area_px2: float = math.nan  # soft area of the segmented silhouette
+    lambda2_px2: float = math.nan  # its smaller principal second moment
+
+    def shape(self) -> ShapeModel:
+        """What a region that is the robot at this scale measures (for the per-frame fit score)."""
+        return ShapeModel(self.area_px2, self.lambda1_px2, self.lambda2_px2)
 
 
 _OFFSETS: dict[tuple, SilhouetteOffset] = {}
@@ -202,7 +289,7 @@ def silhouette_offset(robot: Robot, view: str, px_per_mm: float, *, open_px: int
     )
     if key in _OFFSETS:  # the same robot, view and scale: measured once per process
         return _OFFSETS[key]
-    fw, up, lam, sk = [], [], [], []
+    fw, up, lam, lam2, area, sk = [], [], [], [], [], []
     for i, ang in enumerate(np.linspace(0.0, 315.0, 8) + 7.0):
         dx, dy = 0.37 * (i % 3), 0.29 * (i % 4)
         img, cam = _render_clean(robot, view, px_per_mm, float(ang), dx, dy)
@@ -216,10 +303,17 @@ def silhouette_offset(robot: Robot, view: str, px_per_mm: float, *, open_px: int
         fw.append(ex * math.cos(a) - ey * math.sin(a))
         up.append(-ex * math.sin(a) - ey * math.cos(a))
         lam.append(_lambda1(blob))
+        lam2.append(principal_moments(blob.cov)[1])
+        area.append(blob.area_px)
         d = (blob.axis_deg - ang + 90.0) % 360.0 - 90.0  # the measured axis along or against the body
         sk.append(blob.skew if abs(d) < 90 else -blob.skew)
     off = SilhouetteOffset(
-        float(np.mean(fw)), float(np.mean(up)), float(np.mean(lam)), float(np.sign(np.mean(sk)))
+        float(np.mean(fw)),
+        float(np.mean(up)),
+        float(np.mean(lam)),
+        float(np.sign(np.mean(sk))),
+        float(np.mean(area)),
+        float(np.mean(lam2)),
     )
     _OFFSETS[key] = off
     return off
@@ -240,6 +334,21 @@ def _percentile_linear(values: list[float], q: float) -> float:
 
 
 # ----------------------------------------------------------------------------- tracking
+class Candidate(NamedTuple):
+    """One connected region of a frame's foreground (full-resolution pixels).
+
+    ``label`` is its label in the window segmentation it came from (-1: found at
+    reduced resolution, measured again at full resolution).
+    """
+
+    x_px: float
+    y_px: float
+    area_px: float
+    bbox: tuple[int, int, int, int]
+    length_px: float
+    label: int = -1
+
+
 class _Tracklet:
     """Consecutive detections of one object (frame indices and measured blobs)."""
 
@@ -249,11 +358,11 @@ class _Tracklet:
         self.det_areas: list[float] = []
         self.det_lengths: list[float] = []
 
-    def add(self, k: int, blob: Blob, cand: tuple) -> None:
+    def add(self, k: int, blob: Blob, cand: Candidate) -> None:
         self.hits.append(k)
         self.blobs.append(blob)
-        self.det_areas.append(cand[2])
-        self.det_lengths.append(cand[4])
+        self.det_areas.append(cand.area_px)
+        self.det_lengths.append(cand.length_px)
 
     def pop(self) -> None:
         """Forget the last hit."""
@@ -356,6 +465,7 @@ class _Detector:
         self.base_threshold = 12.0
         self.kernel = disc(max(2, int(round(open_px / factor)))) if open_px >= 2 else None
         self.shape = B.shape
+        self._bs_median = fast_median(self.Bs.ravel()[::7])
 
     def _small(self, gray: np.ndarray) -> np.ndarray:
         x0, y0, x1, y1 = self.roi
@@ -366,9 +476,21 @@ class _Detector:
             else g
         )
 
+    def gain(self, small: np.ndarray) -> float:
+        """This frame's brightness over the background's (lighting flicker), from every 7th pixel.
+
+        The median of the frame over the median of the background, clamped to 0.5–2: the
+        target covers a small part of the frame and does not move the median.
+        """
+        mb = self._bs_median
+        g = _grey_median(small.ravel()[::7]) / mb if mb > 1 else 1.0
+        return min(max(g, 0.5), 2.0)
+
     def _diff(self, small: np.ndarray) -> np.ndarray:
-        d = self.Bs - small.astype(np.float32)
-        return cv2.GaussianBlur(d if self.polarity == "dark" else -d, BLUR_KSIZE, BLUR_PX)
+        d = cv2.addWeighted(self.Bs, self.gain(small), small, -1.0, 0.0, dtype=cv2.CV_32F)
+        if self.polarity == "either":
+            d = np.abs(d)
+        return cv2.GaussianBlur(d if self.polarity in ("dark", "either") else -d, BLUR_KSIZE, BLUR_PX)
 
     def calibrate(self, frames: list[np.ndarray]) -> None:
         """Noise and an initial threshold from the buffered frames."""
@@ -391,8 +513,8 @@ class _Detector:
             c = _percentile_linear([b.contrast for b in best.blobs[-60:]], 10.0)
             self.threshold = max(self.base_threshold, 0.3 * c)
 
-    def detect(self, gray: np.ndarray, keep: int = 12) -> list[tuple[float, float, float, tuple]]:
-        """Candidates ``(x_px, y_px, area_px, bbox_full)`` in full-resolution pixels, largest first."""
+    def detect(self, gray: np.ndarray, keep: int = 12) -> list[Candidate]:
+        """Candidates (at reduced resolution, in full-resolution pixels), largest first."""
         small = self._small(gray)
         M = (self._diff(small) > self.threshold).astype(np.uint8)
         if self.kernel is not None:
@@ -410,7 +532,7 @@ class _Detector:
             bbox = (x0 + bx * f, y0 + by * f, x0 + (bx + bw) * f, y0 + (by + bh) * f)
             length = float(max(bw, bh)) * f
             out.append(
-                (
+                Candidate(
                     (cents[lab, 0] + 0.5) * f - 0.5 + x0,
                     (cents[lab, 1] + 0.5) * f - 0.5 + y0,
                     area,
@@ -432,8 +554,8 @@ class _Detector:
             noise=self.noise,
         )
 
-    def detect_window(self, gray: np.ndarray, win) -> tuple[Candidates, list]:
-        """Full-resolution candidates in a window (same tuples as :meth:`detect`)."""
+    def detect_window(self, gray: np.ndarray, win) -> tuple[Candidates, list[Candidate]]:
+        """Full-resolution candidates in a window, with their labels in the window's segmentation."""
         seg = self._segment(gray, win)
         out = []
         for lab in range(1, len(seg.stats)):
@@ -442,7 +564,7 @@ class _Detector:
                 continue
             bbox = (win[0] + bx, win[1] + by, win[0] + bx + bw, win[1] + by + bh)
             out.append(
-                (
+                Candidate(
                     seg.centroids[lab, 0] + win[0],
                     seg.centroids[lab, 1] + win[1],
                     float(area),
@@ -454,7 +576,7 @@ class _Detector:
         return seg, out
 
     def measure(
-        self, gray: np.ndarray, cand, wl, *, band_hint: float, seg: Candidates | None = None
+        self, gray: np.ndarray, cand: Candidate, wl, *, band_hint: float, seg: Candidates | None = None
     ) -> Blob | None:
         """Full-resolution soft-edged moments of the candidate's region."""
         band = int(min(8, 2 + math.ceil(0.5 * band_hint)))
@@ -462,7 +584,7 @@ class _Detector:
         if seg is not None:
             return measure(
                 seg,
-                cand[5],
+                cand.label,
                 self.B,
                 gray,
                 polarity=self.polarity,
@@ -471,7 +593,7 @@ class _Detector:
                 image_shape=(H, W),
             )
         pad = band + self.open_px + 2 * self.f + 4
-        bx0, by0, bx1, by1 = cand[3]
+        bx0, by0, bx1, by1 = cand.bbox
         rx0, ry0, rx1, ry1 = self.roi
         win = (
             int(max(rx0, bx0 - pad)),
@@ -487,7 +609,7 @@ class _Detector:
             return None
         # the full-resolution pieces of the candidate region (the meniscus line or a thin gap
         # can split at full resolution what is one region at reduced resolution)
-        bx0, by0, bx1, by1 = (v - o for v, o in zip(cand[3], (win[0], win[1], win[0], win[1]), strict=True))
+        bx0, by0, bx1, by1 = (v - o for v, o in zip(cand.bbox, (win[0], win[1], win[0], win[1]), strict=True))
         cxs, cys = cand_full.centroids[1:, 0], cand_full.centroids[1:, 1]
         inside = (cxs >= bx0) & (cxs < bx1) & (cys >= by0) & (cys < by1) & (cand_full.stats[1:, 4] >= 6)
         if not inside.any():
@@ -530,6 +652,11 @@ def _best_chain(
     if not tracks:
         return []
     tracks = sorted(tracks, key=lambda t: t.score(), reverse=True)
+    if opt.init is not None:  # the user's click picks the first tracklet
+        seeded = _seeded(tracks, opt.init, opt.start)
+        if seeded is not None:
+            tracks.remove(seeded)
+            tracks.insert(0, seeded)
     chain = [tracks[0]]
     for t in tracks[1:]:
         if len(t.hits) < 3:
@@ -565,11 +692,56 @@ def _best_chain(
     return sorted(chain, key=lambda c: c.hits[0])
 
 
+def _seeded(tracks: list[_Tracklet], init: tuple[float, float, int | None], start: int) -> _Tracklet | None:
+    """The tracklet whose region at the ``--init`` frame (or its first hit after it) is nearest the
+    clicked point, within its own length; None when no region is that near.
+
+    Examples
+    --------
+    >>> from trackkit.vision.segment import Blob
+    >>> a, b = _Tracklet(), _Tracklet()
+    >>> c = Candidate(0.0, 0.0, 50.0, (0, 0, 8, 8), 8.0)
+    >>> a.add(0, Blob(10.0, 10.0, 50.0, (1, 0, 1), 0.0, 0.0, 8.0, 40.0, False), c)
+    >>> b.add(0, Blob(90.0, 10.0, 50.0, (1, 0, 1), 0.0, 0.0, 8.0, 40.0, False), c)
+    >>> _seeded([a, b], (88.0, 12.0, None), 0) is b
+    True
+    """
+    x, y, k = init
+    k = start if k is None else k
+    best, best_d = None, math.inf
+    for t in tracks:
+        later = [i for i, h in enumerate(t.hits) if h >= k]
+        if not later or t.hits[later[0]] - k > 5:
+            continue
+        b = t.blobs[later[0]]
+        d = math.hypot(b.x_px - x, b.y_px - y)
+        if d <= max(b.length_px, 10.0) and d < best_d:
+            best, best_d = t, d
+    return best
+
+
+def _whole_video_frames(path: str | Path, fps: float | None, n: int) -> list[np.ndarray]:
+    """``n`` grey frames spread evenly over the whole video (for the background of a --start/--end run).
+
+    The whole file is decoded (streamed; only the ``n`` frames are kept).
+    """
+    src = open_source(path, fps=fps)
+    total = src.container_frames
+    if total <= 0:
+        return []
+    keep = set(np.linspace(0, total - 1, min(n, total)).round().astype(int).tolist())
+    return [g for k, g in src.frames() if k in keep]
+
+
 def _auto_polarity(frames: list[np.ndarray], B: np.ndarray, roi) -> str:
     x0, y0, x1, y1 = roi
     dark = bright = 0.0
+    Bs = B[y0:y1:4, x0:x1:4]  # every 4th pixel suffices
+    mb = fast_median(Bs.ravel())
     for g in frames[:: max(1, len(frames) // 5)][:5]:
-        d = g[y0:y1:4, x0:x1:4].astype(np.float32) - B[y0:y1:4, x0:x1:4]  # every 4th pixel suffices
+        gs = g[y0:y1:4, x0:x1:4].astype(np.float32)
+        gain = fast_median(gs.ravel()) / mb if mb > 1 else 1.0  # lighting flicker
+        d = gs - gain * Bs
         dark += float(np.percentile(-d, 99.9))
         bright += float(np.percentile(d, 99.9))
     return "dark" if dark >= bright else "bright"
@@ -587,7 +759,7 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
     """
     opt = options
     opt.validate()
-    src = VideoSource(path, fps=opt.fps, start=opt.start, end=opt.end)
+    src = open_source(path, fps=opt.fps, start=opt.start, end=opt.end)
     W, H = src.width, src.height
     roi = opt.roi or (0, 0, W, H)
     roi = (max(roi[0], 0), max(roi[1], 0), min(roi[2], W), min(roi[3], H))
@@ -598,8 +770,8 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
     if opt.calib is not None:
         scale, scale_from = read_calibration(opt.calib), f"--calib {opt.calib}"
     bl_mm = robot.body.length_mm if (robot is not None and opt.target == "robot") else None
-    if opt.open_px is None:
-        opt.open_px = max(3, int(round(2.5 * scale))) if (scale and opt.target == "robot") else 3
+    if opt.open_px is None:  # resolved once, into a copy: the caller's options stay as they were
+        opt = dataclasses.replace(opt, open_px=open_px_for(robot, opt.view, scale, opt.target))
 
     stream = src.frames()
     total = (opt.end or src.container_frames or 0) - opt.start
@@ -614,13 +786,19 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
                 silhouette_offset(robot, opt.view, scale, open_px=opt.open_px)
         if len(buf) >= nbuf:
             break
-    B = median_background([g for _, g in buf])
+    bg_frames = [g for _, g in buf]
+    if opt.start > 0 or opt.end is not None:  # the background from the whole video, not the selection
+        bg_frames = _whole_video_frames(path, opt.fps, 25) or bg_frames
+    B = median_background(bg_frames)
+    wl_rejected = False
     if opt.waterline == "none" or opt.view == "top":
         wl = None
         wl_from = "none"
     elif opt.waterline == "auto":
         wl = detect_waterline(B[roi[1] : roi[3], roi[0] : roi[2]]) + roi[1]
         wl_from = "auto (strongest row step of the background)"
+        if not waterline_spans_frame(B[roi[1] : roi[3], roi[0] : roi[2]], wl - roi[1]):
+            wl, wl_from, wl_rejected = None, "auto: no water line spans the frame (none used)", True
     else:
         wl = float(opt.waterline)
         if not 0 <= wl < H:
@@ -628,7 +806,7 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
         wl_from = "--waterline-px"
     polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
     if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
-        B = median_background([g for _, g in buf], polarity=polarity)
+        B = median_background(bg_frames, polarity=polarity)
 
     # detection at reduced resolution (large frames), precise measurement at full resolution
     f = max(1, int(round(math.sqrt((roi[2] - roi[0]) * (roi[3] - roi[1]) / 120_000))))
@@ -657,11 +835,11 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
             area, size = tr.area(), tr.det_length()
             last = tr.blobs[-1]
             for ci, c in enumerate(cands):
-                ratio = c[2] / area
-                if not (0.5 <= ratio <= 2.0) or not (1 / 3 <= c[4] / size <= 3.0):
+                ratio = c.area_px / area
+                if not (0.5 <= ratio <= 2.0) or not (1 / 3 <= c.length_px / size <= 3.0):
                     continue
-                dist = math.hypot(c[0] - px, c[1] - py)
-                if dist <= gate and math.hypot(c[0] - last.x_px, c[1] - last.y_px) <= step_gate:
+                dist = math.hypot(c.x_px - px, c.y_px - py)
+                if dist <= gate and math.hypot(c.x_px - last.x_px, c.y_px - last.y_px) <= step_gate:
                     pairs.append((dist / gate + abs(math.log(ratio)), ti, ci))
         used_t, used_c = set(), set()
         for _, ti, ci in sorted(pairs):
@@ -723,15 +901,16 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
             pool = [t for t in alive if t is not leader]
             if leader.hits[-1] == k:  # its region is taken
                 lb = leader.blobs[-1]
-                cands = [c for c in cands if math.hypot(c[0] - lb.x_px, c[1] - lb.y_px) > 0.6 * lb.length_px]
+                near = 0.6 * lb.length_px
+                cands = [c for c in cands if math.hypot(c.x_px - lb.x_px, c.y_px - lb.y_px) > near]
         used = associate(k, gray, cands, pool)
         # new tracklets: not specks (2 % of the largest region), and once a target is confirmed,
         # only regions of a comparable size (half its area)
-        floor = 0.02 * max((c[2] for c in cands), default=0.0)
+        floor = 0.02 * max((c.area_px for c in cands), default=0.0)
         if leader is not None and len(leader.hits) >= 10:
             floor = max(floor, 0.5 * leader.area())
         for ci, c in enumerate(cands):
-            if ci in used or c[2] < floor:
+            if ci in used or c.area_px < floor:
                 continue
             blob = det.measure(gray, c, wl, band_hint=0.0)
             if blob is not None:
@@ -754,6 +933,12 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
     if not frame_ids:
         raise InputError(f"{path}: expected frames in the selected range, found none")
     chain = _best_chain(tracks, opt, src.fps, scale * bl_mm if (scale and bl_mm) else None)
+    if opt.init is not None and _seeded(tracks, opt.init, opt.start) is None:
+        x, y, k = opt.init
+        src.warnings.append(
+            f"--init {x:g},{y:g}@{opt.start if k is None else k}: expected a target region there, "
+            "found none; the target was chosen automatically"
+        )
     records = []
     by_frame = {k: b for t in chain for k, b in zip(t.hits, t.blobs, strict=True)}
     for k in frame_ids:
@@ -768,10 +953,13 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
                 skew=b.skew,
                 length=b.length_px,
                 lam1=_lambda1(b),
+                lam2=principal_moments(b.cov)[1],
                 edge=b.touches_edge,
             )
         records.append(rec)
-    return _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len)
+    return _finish(
+        path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len, wl_rejected
+    )
 
 
 def _unwrap_axis(axis: np.ndarray) -> np.ndarray:
@@ -787,9 +975,11 @@ def _unwrap_axis(axis: np.ndarray) -> np.ndarray:
     return out
 
 
-def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len):
+def _finish(
+    path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len, wl_rejected
+):
     df = pd.DataFrame(records)
-    for col in ("cx", "cy", "area", "axis", "skew", "length", "lam1"):
+    for col in ("cx", "cy", "area", "axis", "skew", "length", "lam1", "lam2"):
         if col not in df:
             df[col] = np.nan
     if "edge" not in df:
@@ -823,6 +1013,26 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
         if not scale:
             scale_from = None
     mm_known = bool(scale)
+
+    # self-check per frame: the shape fit and jumps; a detection that fails either is dropped
+    area_a, lam1_a, lam2_a = (df[c].to_numpy(float) for c in ("area", "lam1", "lam2"))
+    if opt.target == "robot":
+        model, sigma = off.shape(), SIGMA_ROBOT
+    else:
+        model = ShapeModel(*(float(np.nanmedian(v[found])) for v in (area_a, lam1_a, lam2_a)))
+        sigma = SIGMA_BLOB
+    fit_score = np.where(found, shape_scores(area_a, lam1_a, lam2_a, model, sigma), np.nan)
+    fits = found & (fit_score >= SCORE_MIN)
+    fi = np.flatnonzero(fits)
+    jumps = jump_outliers(frames[fi], df["cx"].to_numpy(float)[fi], df["cy"].to_numpy(float)[fi], body_px)
+    fits[fi[jumps]] = False
+    fits[short_runs(fits)] = False
+    n_rejected = int((found & ~fits).sum())
+    nofit = bool(fits.sum() < 2)  # nothing fits: measured as found, but every frame lost, metrics null
+    if not nofit:
+        df.loc[found & ~fits, ["cx", "cy", "area", "axis", "skew", "length", "lam1", "lam2"]] = np.nan
+        found = fits
+        df["found"] = found
 
     # orientation: unwrap, then choose nose vs tail once for the track
     ang = _unwrap_axis(df["axis"].to_numpy(float))
@@ -883,10 +1093,14 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
             seg_id += 1
             start = i1
     seg[start : idx[-1] + 1] = seg_id
+    if nofit:
+        flag[:] = "lost"
     n_interp = int((flag == "interpolated").sum())
     n_lost = int((flag == "lost").sum())
     if n_lost:
         warnings.append(f"target not found in {n_lost} frame(s); {seg_id + 1} track segment(s)")
+    if n_rejected:
+        warnings.append(f"{n_rejected} detection(s) dropped by the self-check (shape fit or jump)")
 
     # world coordinates
     s_mm = scale if mm_known else 1.0  # px per (mm or, without a scale, px)
@@ -908,7 +1122,10 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
     kin_cols = _segment_kinematics(data, seg, opt, bl_units)
     for c, v in kin_cols.items():
         data[c] = v
+    if nofit:  # what was found is not the target: no position (nor its derivatives) is reported
+        data.loc[:, [c for c in data.columns if c not in ("frame", "t_s")]] = np.nan
     data["area_px"] = df["area"].to_numpy(float)
+    data["score"] = fit_score
     data["flag"] = flag
     data["segment"] = seg
     meta = dict(
@@ -924,7 +1141,7 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
         "view": opt.view,
         "target": opt.target,
         "frames": int(len(df)),
-        "frames_tracked": int(found.sum()),
+        "frames_tracked": 0 if nofit else int(found.sum()),  # detections that passed the self-check
         "frames_interpolated": n_interp,
         "frames_lost": n_lost,
         "segments": int(seg_id + 1),
@@ -941,7 +1158,7 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
             "hull outline centroid: segmented centroid minus the silhouette offset "
             f"({off.forward_px:.2f} px forward, {off.up_px:.2f} px up in the body frame)"
             if opt.target == "robot"
-            else "centroid of the segmented region"
+            else "blob centroid (centroid of the segmented region)"
         ),
         "background_frames": int(buf_len),
         "smoother": opt.smoother.info(src.fps),
@@ -949,7 +1166,47 @@ def _finish(path, src, records, opt, robot, scale, scale_from, wl, wl_from, pola
     }
     meta["extra"] = {"tracking": info, "smoother": opt.smoother.info(src.fps)}
     trial_units = make_trial(data, origin=str(path), **meta)
-    metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known)
+    if nofit:
+        from trackkit.analysis import leap, swim
+
+        keys = leap.KEYS if opt.view == "side" else swim.KEYS
+        metrics = {k: math.nan for k in keys if not (opt.target == "blob" and k == "pitch_at_exit_deg")}
+        metrics["definitions"] = {"null": "no frame fits the target (see the warnings)"}
+    else:
+        outline = None
+        if opt.target == "robot" and opt.view == "side" and mm_known:  # flight g over fully airborne samples
+            from trackkit.geometry import hull_outline_mm
+
+            outline = hull_outline_mm(robot.hull.side)
+        metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known, outline)
+    if nofit:
+        warnings.append(
+            f"no frame fits the target (median fit score {float(np.nanmedian(fit_score)):.2f}): "
+            "every frame lost, metrics null"
+        )
+    ok_idx = np.flatnonzero(flag == "ok")
+    third = max(1, len(ok_idx) // 3)
+    area_ok = df["area"].to_numpy(float)
+    facts = RunFacts(
+        target=opt.target,
+        view=opt.view,
+        fps=src.fps,
+        fps_from=src.fps_from,
+        frames=int(len(df)),
+        frames_ok=int(len(ok_idx)),
+        segments=int(seg_id + 1),
+        median_score=float(np.nanmedian(fit_score)),
+        area_early_px2=float(np.median(area_ok[ok_idx[:third]])) if len(ok_idx) >= 6 else math.nan,
+        area_late_px2=float(np.median(area_ok[ok_idx[-third:]])) if len(ok_idx) >= 6 else math.nan,
+        max_speed_bl_s=float(metrics.get("max_speed_bl_s", math.nan)),
+        flight_g_m_s2=float(metrics.get("flight_g_m_s2", math.nan)),
+        waterline_auto_rejected=wl_rejected,
+    )
+    verdict, quality = run_warnings(facts)
+    warnings.extend(quality)
+    info["verdict"] = verdict
+    info["frames_ok"] = int(len(ok_idx))
+    info["median_score"] = facts.median_score
     out = data.copy()
     if not mm_known:
         for c in out.columns:
@@ -973,17 +1230,26 @@ def _segment_kinematics(data: pd.DataFrame, seg: np.ndarray, opt: TrackOptions, 
     return cols
 
 
-def _metrics(trial: Trial, seg: np.ndarray, opt: TrackOptions, bl: float, wl, mm_known: bool) -> dict:
+def _metrics(
+    trial: Trial, seg: np.ndarray, opt: TrackOptions, bl: float, wl, mm_known: bool, outline_mm=None
+) -> dict:
     ids, counts = np.unique(seg[seg >= 0], return_counts=True)
     longest = ids[int(np.argmax(counts))]
     part = make_trial(trial.data[seg == longest].reset_index(drop=True), meta=trial.meta)
     if opt.view == "side":
         m = side_metrics(
-            part, body_length_mm=bl, waterline_z_mm=0.0 if wl is not None else None, smoother=opt.smoother
+            part,
+            body_length_mm=bl,
+            waterline_z_mm=0.0 if wl is not None else None,
+            smoother=opt.smoother,
+            outline_mm=outline_mm,
         )
         if not mm_known:
             m["exit_speed_m_s"] = m["flight_g_m_s2"] = math.nan
             m["definitions"]["units"] = "no scale: metrics in body lengths only; m/s and m/s² are null"
+        if opt.target == "blob":  # a blob's axis is not the robot's pitch
+            m.pop("pitch_at_exit_deg", None)
+            m["definitions"].pop("pitch_at_exit_deg", None)
     else:
         m = top_metrics(part, body_length_mm=bl, smoother=opt.smoother)
         if not mm_known:
