@@ -7,6 +7,8 @@ instead of the vertical-plane :mod:`sim2d.world`: the body swims level and deep
 * **surge** ``(m + X) u̇ = T_top + T_bot − ½ρ C_d(β) A_f u|u| + (m + Y) v r``
   (the B-series thrust at the advance speed, the paper's CFD ``C_d`` at the
   sideslip angle ``β``, :mod:`sim2d.fluid`), semi-implicit as in the vertical plane;
+* **the tether** (:mod:`sim2d.tether`, on by default as in the paper's runs):
+  its line lies in this plane, all of it wet, pulled from the tail;
 * **sway and yaw** from :class:`sim2d.yaw.YawDof` (hull cross-flow and base
   forces, Munk moment, the rudder with its gearmotor balance, the thrusters'
   torque imbalance), the same model as the vertical plane's yaw.
@@ -30,6 +32,7 @@ import pymunk
 
 from sim2d.fluid import fluid_coefficients
 from sim2d.imu import Mpu6050
+from sim2d.tether import TetherDrag
 from sim2d.thrusters import ThrustSource, propeller_thrust
 from sim2d.yaw import YawDof, shaft_torques_nm
 from trackkit.config import Protocol, Robot
@@ -83,6 +86,9 @@ class PlaneWorld:
         self.space.add(body)
         self._acc_u = 0.0
         self._error: Exception | None = None
+        # the power tether pulled from the tail (sim2d.tether), its line in this plane
+        self.tether = TetherDrag(robot, body.angle) if robot.tether.enabled else None
+        self._tail_m = (robot.thrusters.x_mm - robot.body.com_from_ref_mm[0]) * 1e-3
 
     def _velocity_update(self, body, gravity, damping, dt) -> None:
         try:  # cffi would swallow the exception: keep it for step()
@@ -107,9 +113,15 @@ class PlaneWorld:
         yc = self.dof.c
         mx = yc.mass_kg + yc.added_surge_kg
         my = yc.mass_kg + yc.added_sway_kg
-        u_new = (u + dt * (t_top + t_bot + my * v * body.angular_velocity) / mx) / (1.0 + dt * lin / mx)
+        f_tu = f_tv = 0.0
+        if self.tether is not None:  # deep: the whole line is wet; the tail at x_tail behind the CoM
+            r = body.angular_velocity
+            fx_t, fy_t = self.tether.force(-1.0, vx - r * s * self._tail_m, vy + r * c * self._tail_m, dt)
+            f_tu, f_tv = c * fx_t + s * fy_t, -s * fx_t + c * fy_t
+        f_u = t_top + t_bot + f_tu + my * v * body.angular_velocity
+        u_new = (u + dt * f_u / mx) / (1.0 + dt * lin / mx)
         q_top, q_bot = shaft_torques_nm(th, u, self.duty_top, self.duty_bot, t_top, t_bot)
-        self.dof.step(dt, u, 1.0, 1.0, q_top, q_bot)
+        self.dof.step(dt, u, 1.0, 1.0, q_top, q_bot, f_tv, self._tail_m * f_tv)
         self._acc_u = (u_new - u) / dt
         v_new, r_new = self.dof.v_m_s, self.dof.r_rad_s
         body.velocity = (c * u_new - s * v_new, s * u_new + c * v_new)

@@ -62,12 +62,16 @@ import pymunk
 
 from sim2d.fluid import fluid_coefficients
 from sim2d.hull import effective_thickness_mm, pitch_inertia_kg_m2, submergence_table
+from sim2d.tether import TetherDrag
 from sim2d.thrusters import ThrustSource
 from trackkit.config import Robot
 from trackkit.constants import G_M_S2
 from trackkit.errors import InputError
 
 _DEG = 180.0 / math.pi
+# state check per step: a non-finite or runaway state stops the run (InputError)
+_RUNAWAY_M_S = 100.0
+_RUNAWAY_RAD_S = math.radians(20000.0)
 MOUNTS = ("free", "pivot", "bench")
 
 
@@ -182,6 +186,10 @@ class World:
         self._thr_top_m = ((t.x_mm - cx) * 1e-3, (t.z_top_mm - cz) * 1e-3)
         self._thr_bot_m = ((t.x_mm - cx) * 1e-3, (t.z_bottom_mm - cz) * 1e-3)
         self._thr_ref_mm = (t.x_mm, t.z_top_mm, t.z_bottom_mm)
+        # tether attachment: the tail, between the two propeller shafts (lever from the CoM)
+        self._tail_m = ((t.x_mm - cx) * 1e-3, ((t.z_top_mm + t.z_bottom_mm) / 2 - cz) * 1e-3)
+        self.tether = TetherDrag(robot, math.radians(pitch_deg)) if robot.tether.enabled else None
+        self.t_s = 0.0
         self._prop_d_mm = robot.propeller.diameter_mm
         self._lookup = self.table.lookup
         self._thrust_n = thrust.thrust_n
@@ -194,6 +202,8 @@ class World:
         self._lag_dt = -1.0
         self._taus = rotor_time_constants_s(robot, thrust)
         self._error: Exception | None = None
+        #: after each step: (pitch rad, reference-point z m, pitch rate rad/s, reference-point vz m/s, x m)
+        self.post = (0.0, 0.0, 0.0, 0.0, 0.0)
         self._inv_area = 1.0 / self.table.area_mm2
         self._thrust_scale = robot.hydro.thrust_scale
         self._wake = 1.0 - robot.hydro.wake_fraction
@@ -227,6 +237,9 @@ class World:
                 self.space.add(pymunk.GearJoint(self.space.static_body, body, -body.angle, 1.0))
         self._update_submerged()
         self._phi_prev = self.submerged
+        q0, v0 = body.angular_velocity, body.velocity
+        vz_ref = v0.y + q0 * (s * self._com_m[1] - c * self._com_m[0])
+        self.post = (body.angle, body.position.y, q0, vz_ref, body.position.x)
 
     # ------------------------------------------------------------------ forces
     def _update_submerged(self) -> tuple[float, float, float]:
@@ -352,13 +365,21 @@ class World:
             torque -= k_base * xb * w
             base_damp = k_base * xb * xb  # the q part, treated implicitly below
         torque += self.tap_torque_nm
+        tether = self.tether
+        if tether is not None:  # force at the tail point, lab frame -> body frame and moment
+            tx, tz = self._tail_m
+            rx, rz = c * tx - s * tz, s * tx + c * tz  # lever from the CoM, lab frame
+            z_tail = pos.y + s * (tx + cxm) + c * (tz + czm)
+            fx_t, fz_t = tether.force(z_tail, vx - q * rz, vz + q * rx, dt)
+            fu += c * fx_t + s * fz_t
+            fw += -s * fx_t + c * fz_t
+            torque += rx * fz_t - rz * fx_t
         fl = fc
         mx = m + phi * fl.added_surge_kg
         mz = m + phi * fl.added_heave_kg
         inertia = self.inertia_kg_m2 + phi * fl.added_pitch_kg_m2
         if self._munk:
             torque -= phi * (fl.added_heave_kg - fl.added_surge_kg) * u * w
-        # semi-implicit update, drag and damping linearised about the current speed
         # water entry: the added mass the body gains takes its momentum (von Karman slamming);
         # leaving the water, the fluid keeps its momentum (no phi-dot term)
         phi_old = self._phi_prev
@@ -368,30 +389,52 @@ class World:
             u *= (mx - gain * fl.added_surge_kg) / mx
             w *= (mz - gain * fl.added_heave_kg) / mz
             q *= (inertia - gain * fl.added_pitch_kg_m2) / inertia
-        u_new = (u + dt * (fu + mz * q * w) / mx) / (1.0 + dt * lin / mx)
-        w_new = (w + dt * (fw - mx * q * u) / mz) / (1.0 + dt * lin / mz)
         damp = phi * (fl.damp_linear_nm_s + fl.damp_quad_nm_s2 * abs(q)) + base_damp + rot_damp
         q_new = (q + dt * torque / inertia) / (1.0 + dt * damp / inertia)
         theta_new = theta + q_new * dt
+        # momentum form (Kirchhoff): the lab-frame impulse of body + added mass changes by the
+        # explicit forces; the velocity follows at the end-of-step angle, drag implicit along each
+        # body axis. No force -> the impulse is constant: a drag-free spin keeps its momentum.
+        pu, pw = mx * u + dt * fu, mz * w + dt * fw
+        px, pz = c * pu - s * pw, s * pu + c * pw
         c2, s2 = math.cos(theta_new), math.sin(theta_new)
+        u_new = (c2 * px + s2 * pz) / (mx + dt * lin)
+        w_new = (-s2 * px + c2 * pz) / (mz + dt * lin)
         vx_new, vz_new = c2 * u_new - s2 * w_new, s2 * u_new + c2 * w_new
+        if not (abs(vx_new) + abs(vz_new) < _RUNAWAY_M_S and abs(q_new) < _RUNAWAY_RAD_S):
+            self._error = InputError(
+                f"the simulation diverged at t = {self.t_s:.4f} s "
+                f"(velocity ({vx_new:.3g}, {vz_new:.3g}) m/s, "
+                f"pitch rate {q_new * _DEG:.3g} deg/s; expected finite, below {_RUNAWAY_M_S:g} m/s and "
+                f"{_RUNAWAY_RAD_S * _DEG:.0f} deg/s)"
+            )
+            return
         body.velocity = (vx_new, vz_new)
         body.angular_velocity = q_new
         self._acc = ((vx_new - vx) / dt, (vz_new - vz) / dt)
+        # the state after this step: Pymunk moves the body first (with the previous velocities), then
+        # calls this velocity update, so the positions read here are the step's final ones
+        self.post = (theta, pos.y, q_new, vz_new + q_new * (s * czm - c * cxm), pos.x)
 
     # ------------------------------------------------------------------ stepping
     def step(self, dt_s: float) -> tuple[float, float]:
         """Advance one physics step; returns the CoM acceleration (lab x, z), m/s²."""
         if self.mount == "free":  # no constraint: the velocity update's own change
             self.space.step(dt_s)
+            self.t_s += dt_s
             if self._error is not None:
                 raise self._error
             return self._acc
         v0 = self.body.velocity
         self.space.step(dt_s)
+        self.t_s += dt_s
         if self._error is not None:
             raise self._error
-        v1 = self.body.velocity
+        body = self.body
+        v1, theta, q = body.velocity, body.angle, body.angular_velocity
+        cx, cz = self._com_m
+        c, s = math.cos(theta), math.sin(theta)
+        self.post = (theta, body.position.y, q, v1.y + q * (s * cz - c * cx), body.position.x)
         return (v1.x - v0.x) / dt_s, (v1.y - v0.y) / dt_s
 
     def state(self) -> BodyState:
