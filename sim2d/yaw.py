@@ -415,14 +415,17 @@ class YawHook:
     def step(self, dt_s: float) -> float:
         """Advance the yaw state over the physics step just taken by the world; returns ``r`` (rad/s)."""
         w = self.world
-        body = w.body
-        c, s = math.cos(body.angle), math.sin(body.angle)
-        vx, vz = body.velocity
+        theta, z_m = w.post[0], w.post[1]  # the world's post-step state (no engine calls)
+        c, s = math.cos(theta), math.sin(theta)
+        vx, vz = w.body.velocity
         u = c * vx + s * vz
-        z_mm = body.position.y * 1000.0 + self._rud_x_mm * s
-        span = max(self._rud_h_mm * abs(c) + self._rud_l_mm * abs(s), 2.0)
-        phi_r = 0.5 - z_mm / span
-        phi_r = 0.0 if phi_r < 0.0 else (1.0 if phi_r > 1.0 else phi_r)
+        z_mm = z_m * 1000.0 + self._rud_x_mm * s
+        if z_mm < -60.0:  # well under water: the whole rudder is wet
+            phi_r = 1.0
+        else:
+            span = max(self._rud_h_mm * abs(c) + self._rud_l_mm * abs(s), 2.0)
+            phi_r = 0.5 - z_mm / span
+            phi_r = 0.0 if phi_r < 0.0 else (1.0 if phi_r > 1.0 else phi_r)
         t_top, t_bot = w.thrust_top_n, w.thrust_bot_n
         if t_top > 0.0 or t_bot > 0.0:
             # torque per thrust of each rotor, once per duty command (a loop tick) at the current speed
