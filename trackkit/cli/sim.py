@@ -95,7 +95,8 @@ def sim(
     phases = ", ".join(f"{n}@{t:.2f}s" for n, t in result.events["phases"])
     typer.echo(f"phases: {phases}")
     if out is not None:
-        typer.echo(f"wrote {out}/track.csv, telemetry.csv, metrics.json" + (", side.mp4" if render else ""))
+        video = f", {result.track.meta.view}.mp4" if render else ""
+        typer.echo(f"wrote {out}/track.csv, telemetry.csv, metrics.json{video}")
 
 
 def _fmt(value: object) -> str:
@@ -135,7 +136,13 @@ def _sweep(protocol, case, robot, sets, seed, spec, jobs, out, json, quiet) -> N
     if json:
         print_json(doc)
     else:
-        cols = (key,) + ROW_KEYS + ("status",)
+        ok = next((r for r in rows if r.get("status") != "failed"), {})
+        if "leap_height_bl" in ok or not ok:
+            shown = list(ROW_KEYS)
+        else:  # a top-view (horizontal-plane) run: its own metrics
+            skip = {key, "status", "error"}
+            shown = [k for k in ok if k not in skip and not k.startswith("truth_")]
+        cols = (key, *shown, "status")
         typer.echo(text_table([{c: _fmt(r.get(c)) for c in cols} for r in rows]))
     failed = [r for r in rows if r.get("status") == "failed"]
     if failed:
