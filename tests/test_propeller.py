@@ -278,7 +278,7 @@ def test_cli_single_propeller_figures(tmp_path):
     "args, message",
     [
         (["--blades", "1", "--diameter-mm", "20"], "blade count"),
-        (["--blades", "3", "--diameter-mm", "-5"], "positive diameters"),
+        (["--blades", "3", "--diameter-mm", "-5"], "--diameter-mm: expected a diameter in (0, 2000] mm"),
         (["--sweep", "10:30"], "START:STOP:STEP"),
         (["--sweep", "30:10:1"], "START <= STOP"),
         ([], "expected --blades and --diameter-mm"),
@@ -287,7 +287,10 @@ def test_cli_single_propeller_figures(tmp_path):
             ["--blades", "3", "--diameter-mm", "20", "--motor", "big"],
             "--motor: expected 'nominal' or 'fitted'",
         ),
-        (["--blades", "3", "--diameter-mm", "20", "--voltage-v", "-1"], "--voltage-v: expected a positive"),
+        (
+            ["--blades", "3", "--diameter-mm", "20", "--voltage-v", "-1"],
+            "--voltage-v: expected a voltage in (0, 1000] V",
+        ),
     ],
 )
 def test_cli_bad_input_one_line_exit_2_no_output(tmp_path, args, message):
