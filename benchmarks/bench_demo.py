@@ -1,9 +1,9 @@
 """Wall time of ``trackkit demo`` (the whole command, a fresh process) against its 2-minute budget.
 
-Runs ``python -m cli demo --out <tmp> --quiet`` ``REPEATS`` times, prints the
+Runs ``python -m trackkit demo --out <tmp> --quiet`` ``REPEATS`` times, prints the
 median wall time, its ratio to the budget, and the median time of every section
 (from ``summary.json``). The baseline measured in the same run is the bare
-start-up of the command (``python -m cli --help``), so the ratio of the two shows
+start-up of the command (``python -m trackkit --help``), so the ratio of the two shows
 what the demo itself costs.
 
 Run: ``python benchmarks/bench_demo.py`` (about a minute).
@@ -27,7 +27,7 @@ BUDGET_S = 120.0
 
 def wall(args: list[str]) -> float:
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "cli", *args], cwd=REPO, check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "trackkit", *args], cwd=REPO, check=True, capture_output=True)
     return time.perf_counter() - start
 
 

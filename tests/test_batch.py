@@ -163,7 +163,9 @@ def test_bad_manifest_is_one_line_exit_2(tmp_path, text, message):
 def test_bad_manifest_error_is_one_line_on_stderr(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text('[[job]]\nkind = "teleport"\n')
-    proc = subprocess.run([sys.executable, "-m", "cli", "batch", str(path)], capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "trackkit", "batch", str(path)], capture_output=True, text=True
+    )
     assert proc.returncode == 2 and proc.stdout == ""
     assert (
         proc.stderr.count("\n") == 1 and "expected kind in" in proc.stderr and "Traceback" not in proc.stderr

@@ -61,7 +61,7 @@ def _bad_inputs(tmp_path):
 def test_bad_input_is_one_line_exit_2(tmp_path, case):
     path, message = _bad_inputs(tmp_path)[case]
     result = subprocess.run(
-        [sys.executable, "-m", "cli", "info", path, "--json"],
+        [sys.executable, "-m", "trackkit", "info", path, "--json"],
         capture_output=True,
         text=True,
         cwd=tmp_path,

@@ -206,7 +206,7 @@ def _cli(*args):
     import subprocess
     import sys
 
-    return subprocess.run([sys.executable, "-m", "cli", *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "trackkit", *map(str, args)], capture_output=True, text=True)
 
 
 def test_compare_command_json_and_figures(tmp_path):

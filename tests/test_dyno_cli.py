@@ -109,7 +109,7 @@ def test_bad_input_in_a_real_process(tmp_path):
         'counts_per_gram = 400\n[[run]]\nfile = "x.csv"\nblades = 3\ndiameter_mm = 20\n'
     )
     proc = subprocess.run(
-        [sys.executable, "-m", "cli", "dyno", "s.toml", "--json"],
+        [sys.executable, "-m", "trackkit", "dyno", "s.toml", "--json"],
         capture_output=True,
         text=True,
         cwd=tmp_path,

@@ -186,7 +186,7 @@ def test_fit_command_error_is_one_line_on_stderr(tmp_path):
     import sys
 
     proc = subprocess.run(
-        [sys.executable, "-m", "cli", "fit", str(tmp_path / "nope.csv"), "--out", str(tmp_path / "out")],
+        [sys.executable, "-m", "trackkit", "fit", str(tmp_path / "nope.csv"), "--out", str(tmp_path / "out")],
         capture_output=True,
         text=True,
     )

@@ -308,7 +308,7 @@ def test_cli_bad_input_in_a_real_process(tmp_path):
     import sys
 
     proc = subprocess.run(
-        [sys.executable, "-m", "cli", "bseries", "--blades", "9", "--diameter-mm", "20", "--json"],
+        [sys.executable, "-m", "trackkit", "bseries", "--blades", "9", "--diameter-mm", "20", "--json"],
         capture_output=True,
         text=True,
         cwd=tmp_path,

@@ -153,7 +153,7 @@ def test_cli_bad_input_is_one_line_exit_2_no_output(tmp_path, args, message):
     out = tmp_path / "out"
     extra = [] if "--render" in args else ["--out", str(out)]
     proc = subprocess.run(
-        [sys.executable, "-m", "cli", "sim", *args, *extra], capture_output=True, text=True, timeout=60
+        [sys.executable, "-m", "trackkit", "sim", *args, *extra], capture_output=True, text=True, timeout=60
     )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
