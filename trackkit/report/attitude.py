@@ -13,10 +13,8 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 
 from trackkit.atomic import write_json
-from trackkit.report.telemetry import save_figure
 from trackkit.trial import make_trial, write_trial
 
 #: Longest trace drawn at full resolution; longer ones are decimated for the figure only.
@@ -36,6 +34,10 @@ def attitude_figure(
 
     Spans where the accelerometer was rejected are shaded.
     """
+    from matplotlib.figure import Figure  # only when a figure is drawn: the CLI starts faster
+
+    from trackkit.report.telemetry import save_figure
+
     step = max(1, len(trace) // MAX_POINTS)
     tr = trace.iloc[::step]
     t = tr["t_s"].to_numpy()
