@@ -30,7 +30,6 @@ def render_run(result: SimResult, path: str | Path, *, fps: float = 100.0, width
     >>> out.exists(), out.with_name("side.avi.truth.csv").exists()
     (True, True)
     """
-    from trackkit.atomic import atomic_path
     from trackkit.vision.render import render_side_video
 
     data = result.track.data
@@ -52,10 +51,7 @@ def render_run(result: SimResult, path: str | Path, *, fps: float = 100.0, width
         size=(width_px, height_px),
         seed=result.seed,
     )
-    truth_path = path.with_name(path.name + ".truth.csv")
-    with atomic_path(truth_path) as tmp:
-        truth.to_csv(tmp, index=False)
-    return path
+    return _with_truth(path, truth)
 
 
 def plot_runs(results: dict[str, SimResult], path: str | Path) -> Path:
@@ -96,7 +92,6 @@ def plot_runs(results: dict[str, SimResult], path: str | Path) -> Path:
 
 def _render_top(result: SimResult, path: Path, *, fps: float, width_px: int) -> Path:
     """Top-view video of a horizontal-plane run (x right, y up on screen), truth beside it."""
-    from trackkit.atomic import atomic_path
     from trackkit.vision.render import render_top_video
 
     data = result.track.data
@@ -114,7 +109,13 @@ def _render_top(result: SimResult, path: Path, *, fps: float, width_px: int) -> 
         size=(width_px, height_px),
         seed=result.seed,
     )
-    truth_path = path.with_name(path.name + ".truth.csv")
-    with atomic_path(truth_path) as tmp:
+    return _with_truth(path, truth)
+
+
+def _with_truth(path: Path, truth) -> Path:
+    """Write the renderer's ground truth beside the video (``<video>.truth.csv``); return the video."""
+    from trackkit.atomic import atomic_path
+
+    with atomic_path(path.with_name(path.name + ".truth.csv")) as tmp:
         truth.to_csv(tmp, index=False)
     return path

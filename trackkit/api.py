@@ -30,6 +30,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import trackkit as _package
 from trackkit.bundled import bundled_path
 from trackkit.config import Protocol, Robot
 from trackkit.config import load_protocol as _load_protocol
@@ -430,21 +431,4 @@ def track(
         return track_video(path, opts, load_robot(robot))
 
 
-__all__ = [
-    "SimResult",
-    "TrackResult",
-    "Trial",
-    "analyse_dyno",
-    "bseries",
-    "compare",
-    "fit",
-    "load_protocol",
-    "load_robot",
-    "read_telemetry",
-    "read_trial",
-    "simulate",
-    "sine_metrics",
-    "step_metrics",
-    "tap_metrics",
-    "track",
-]
+__all__ = [name for name in _package.__all__ if name != "__version__"]  # the list lives once, there

@@ -455,17 +455,9 @@ def truth_metrics(
         x, z = track["x_mm"].to_numpy(float), track["z_mm"].to_numpy(float)
         vx, vz = track["vx_m_s"].to_numpy(float), track["vz_m_s"].to_numpy(float)
         speed = np.hypot(vx, vz)
-        keys = (
-            "leap_height_bl",
-            "leap_length_bl",
-            "exit_speed_m_s",
-            "exit_angle_deg",
-            "flight_time_s",
-            "flight_g_m_s2",
-            "max_speed_bl_s",
-            "pitch_at_exit_deg",
-        )
-        out = dict.fromkeys(keys, math.nan)
+        from trackkit.analysis.leap import KEYS
+
+        out = dict.fromkeys(KEYS, math.nan)
         out["max_speed_bl_s"] = float(speed.max()) * 1000 / bl
         above = z > 0
         ups = np.flatnonzero(~above[:-1] & above[1:]) + 1
