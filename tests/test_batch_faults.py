@@ -151,6 +151,7 @@ def _child_pids(jobs: Path, n: int, proc: subprocess.Popen) -> list[int]:
     raise AssertionError("the jobs did not start")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc as on Linux")
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_stops_the_batch_and_leaves_no_orphans(tmp_path, sig, code):
@@ -169,6 +170,7 @@ def test_a_signal_stops_the_batch_and_leaves_no_orphans(tmp_path, sig, code):
     assert list(table["status"]) == ["ran", "cancelled", "cancelled", "cancelled", "cancelled"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl(PR_SET_PDEATHSIG) is Linux")
 def test_sigkill_of_the_batch_kills_its_jobs(tmp_path):
     proc, jobs = _start(tmp_path, ["30", "30"])

@@ -13,7 +13,11 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc as on Linux")
+# real processes and signals, ~11 s: in the slow run (CI runs it too)
+pytestmark = [
+    pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc as on Linux"),
+    pytest.mark.slow,
+]
 
 
 @pytest.fixture(scope="module")
