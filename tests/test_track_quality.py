@@ -112,8 +112,8 @@ def test_parse_init_and_frozen_options():
     opts = TrackOptions(view="top")
     with pytest.raises(dataclasses.FrozenInstanceError):
         opts.open_px = 5  # type: ignore[misc]
-    with pytest.raises(InputError, match="--init: expected a frame >= --start"):
-        TrackOptions(start=10, init=(1.0, 2.0, 3)).validate()
+    with pytest.raises(InputError, match="init: expected a frame >= the first frame 10"):
+        TrackOptions(start=10, init=(1.0, 2.0, 3))
 
 
 # ----------------------------------------------------------------------------- synthetic scenes

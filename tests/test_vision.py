@@ -136,7 +136,7 @@ def test_bad_options_are_input_errors(tmp_path):
         {"waterline": "sometimes"},
     ):
         with pytest.raises(InputError):
-            TrackOptions(**kw).validate()
+            TrackOptions(**kw)
     bad = tmp_path / "x.mp4"
     bad.write_text("not a video")
     with pytest.raises(InputError, match="expected a video OpenCV can decode"):

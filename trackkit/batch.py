@@ -265,7 +265,6 @@ def _run_track(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
         end=params.get("end"),
         smoother=Smoother(window=int(params["smooth"])) if params.get("smooth") else Smoother(),
     )
-    options.validate()
     robot = load_robot(params.get("robot"))
     result = track_video(params["input"], options, robot)
     write_outputs(result, job_dir, robot=robot)  # the same files as `trackkit track --out`

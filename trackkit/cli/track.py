@@ -110,7 +110,6 @@ def track(
         end=end,
         smoother=Smoother(window=smooth),
     )
-    options.validate()
     if (overlay or rrd) and out is None:
         raise InputError("--overlay/--rrd: expected --out DIR to write them into, found no --out")
     paths = []

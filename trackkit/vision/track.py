@@ -47,6 +47,7 @@ Pipeline (one pass over the video, frames streamed):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import statistics
 from dataclasses import dataclass, field
@@ -126,26 +127,30 @@ class TrackOptions:
     open_px: int | None = None  # None: OPEN_FRACTION of the body's width when scaled, else 3 px
     init: tuple[float, float, int | None] | None = None  # --init X,Y[@FRAME]: the target is there
 
-    def validate(self) -> None:
-        """Reject impossible option values with one-line errors."""
+    def __post_init__(self) -> None:
+        """Reject impossible option values with one-line errors (options are checked once, when made)."""
         if self.view not in VIEWS:
-            raise InputError(f"--view: expected one of {list(VIEWS)}, found {self.view!r}")
+            raise InputError(f"view: expected one of {list(VIEWS)}, found {self.view!r}")
         if self.target not in TARGETS:
-            raise InputError(f"--target: expected one of {list(TARGETS)}, found {self.target!r}")
+            raise InputError(f"target: expected one of {list(TARGETS)}, found {self.target!r}")
         if self.polarity not in POLARITIES:
-            raise InputError(f"--polarity: expected one of {list(POLARITIES)}, found {self.polarity!r}")
+            raise InputError(f"polarity: expected one of {list(POLARITIES)}, found {self.polarity!r}")
         if self.px_per_mm is not None and not self.px_per_mm > 0:
-            raise InputError(f"--px-per-mm: expected a positive number, found {self.px_per_mm}")
+            raise InputError(f"px_per_mm: expected a positive number, found {self.px_per_mm}")
         if self.px_per_mm is not None and self.calib is not None:
-            raise InputError("--px-per-mm and --calib: expected at most one scale, found both")
+            raise InputError("px_per_mm and calib: expected at most one scale, found both")
         if isinstance(self.waterline, str) and self.waterline not in ("auto", "none"):
-            raise InputError(f"--waterline: expected auto or none, found {self.waterline!r}")
+            raise InputError(f"waterline: expected auto, none or a row in px, found {self.waterline!r}")
+        if not self.max_speed_bl_s > 0 or self.max_gap < 0:
+            raise InputError(
+                f"max_speed_bl_s, max_gap: expected > 0 and >= 0, found {self.max_speed_bl_s}, {self.max_gap}"
+            )
         if self.init is not None and self.init[2] is not None and self.init[2] < self.start:
-            raise InputError(f"--init: expected a frame >= --start {self.start}, found {self.init[2]}")
+            raise InputError(f"init: expected a frame >= the first frame {self.start}, found {self.init[2]}")
         if self.roi is not None:
             x0, y0, x1, y1 = self.roi
             if x1 <= x0 or y1 <= y0 or x0 < 0 or y0 < 0:
-                raise InputError(f"--roi: expected X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1, found {self.roi}")
+                raise InputError(f"roi: expected X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1, found {self.roi}")
 
 
 def parse_init(text: str | None) -> tuple[float, float, int | None] | None:
@@ -357,17 +362,27 @@ class _Tracklet:
         self.blobs: list[Blob] = []
         self.det_areas: list[float] = []
         self.det_lengths: list[float] = []
+        self.fits: list[float] = []  # shape fit of each hit in [0, 1] (1 when no shape is known)
+        self.fit_sum = 0.0
 
-    def add(self, k: int, blob: Blob, cand: Candidate) -> None:
+    def add(self, k: int, blob: Blob, cand: Candidate, fit: float = 1.0) -> None:
         self.hits.append(k)
         self.blobs.append(blob)
         self.det_areas.append(cand.area_px)
         self.det_lengths.append(cand.length_px)
+        self.fits.append(fit)
+        self.fit_sum += fit
 
     def pop(self) -> None:
         """Forget the last hit."""
-        for lst in (self.hits, self.blobs, self.det_areas, self.det_lengths):
+        self.fit_sum -= self.fits[-1]
+        for lst in (self.hits, self.blobs, self.det_areas, self.det_lengths, self.fits):
             lst.pop()
+
+    def recent_fit(self, n: int = 10) -> float:
+        """Mean shape fit of the last ``n`` hits."""
+        last = self.fits[-n:]
+        return sum(last) / len(last) if last else 0.0
 
     def det_length(self) -> float:
         """Median detection bounding-box length of the last hits."""
@@ -412,12 +427,13 @@ class _Tracklet:
         return math.hypot(b1.x_px - b0.x_px, b1.y_px - b0.y_px) / (self.hits[-1] - self.hits[-2])
 
     def score(self) -> float:
-        """Evidence that this is a real moving body: hits weighted by how well a constant
-        acceleration through the previous three hits predicts each next one, and by area
-        consistency (clutter jumps and changes size; a body moves smoothly)."""
+        """Evidence that this is the target: hits weighted by how well a constant
+        acceleration through the previous three hits predicts each next one, by area
+        consistency (clutter jumps and changes size; a body moves smoothly) and by each
+        hit's shape fit (clutter of the wrong size or shape counts for nothing)."""
         n = len(self.hits)
         if n < 4:
-            return 0.5 * n
+            return 0.5 * self.fit_sum
         x = np.array([b.x_px for b in self.blobs])
         y = np.array([b.y_px for b in self.blobs])
         k = np.array(self.hits, dtype=float)
@@ -436,7 +452,7 @@ class _Tracklet:
         w[3:] = 1.0 / (1.0 + (r / r0) ** 2)
         w[:3] = np.mean(w[3:])
         w /= 1.0 + np.abs(np.log(area / np.median(area))) / 0.3
-        return float(w.sum())
+        return float((w * np.asarray(self.fits)).sum())
 
     def path_px(self) -> float:
         xs = np.array([b.x_px for b in self.blobs])
@@ -645,7 +661,7 @@ def _clipped(bbox, win, roi) -> bool:
 
 
 def _best_chain(
-    tracks: list[_Tracklet], opt: TrackOptions, fps: float, bl_px: float | None
+    tracks: list[_Tracklet], opt: TrackOptions, fps: float, bl_px: float | None, shaped: bool = False
 ) -> list[_Tracklet]:
     """The most body-like tracklet (:meth:`_Tracklet.score`), extended by non-overlapping tracklets
     that continue its motion within the gate."""
@@ -659,7 +675,7 @@ def _best_chain(
             tracks.insert(0, seeded)
     chain = [tracks[0]]
     for t in tracks[1:]:
-        if len(t.hits) < 3:
+        if len(t.hits) < 3 or (shaped and statistics.median(t.fits) < SCORE_MIN):
             continue
         s0, s1 = t.hits[0], t.hits[-1]
         if any(not (s1 < c.hits[0] or s0 > c.hits[-1]) for c in chain):
@@ -747,91 +763,165 @@ def _auto_polarity(frames: list[np.ndarray], B: np.ndarray, roi) -> str:
     return "dark" if dark >= bright else "bright"
 
 
-def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackResult:
-    """Track the target of one video (see the module notes); returns trial, metrics and info.
+@dataclass(frozen=True)
+class FrameModel:
+    """What the background stage found, before any frame is tracked.
+
+    ``background``: the grey background image; ``roi``: the searched window (clipped
+    to the frame); ``waterline_px`` (None: no water line) and how it was found;
+    ``polarity`` the target's, resolved (never ``auto``).
+    """
+
+    background: np.ndarray
+    roi: tuple[int, int, int, int]
+    waterline_px: float | None
+    waterline_from: str
+    waterline_rejected: bool
+    polarity: str
+
+
+class Tracker:
+    """One tracking run, in stages that can be called (and tested) one by one.
+
+    background model (:meth:`background_model`) → foreground and candidates
+    (:meth:`candidates`) → scoring (:meth:`fit`) → association (:meth:`associate`,
+    :meth:`step`) → refinement (soft-edged moments of the chosen region,
+    :meth:`_Detector.measure`) → the best chain of tracklets (:meth:`best_chain`) →
+    quality, gaps and metrics (:meth:`result`). :func:`track_video` is ``Tracker(options,
+    robot).run(path)``.
 
     Examples
     --------
-    >>> track_video("/nonexistent.mp4", TrackOptions(), None)
-    Traceback (most recent call last):
-    ...
-    trackkit.errors.InputError: /nonexistent.mp4: expected a readable video file, found nothing there
+    >>> from trackkit.config import load_robot
+    >>> t = Tracker(TrackOptions(view="top", px_per_mm=1.0), load_robot())
+    >>> t.options.view, t.model is not None
+    ('top', True)
     """
-    opt = options
-    opt.validate()
-    src = open_source(path, fps=opt.fps, start=opt.start, end=opt.end)
-    W, H = src.width, src.height
-    roi = opt.roi or (0, 0, W, H)
-    roi = (max(roi[0], 0), max(roi[1], 0), min(roi[2], W), min(roi[3], H))
-    if roi[2] - roi[0] < 8 or roi[3] - roi[1] < 8:
-        raise InputError(f"--roi: expected a window inside the {W}x{H} video, found {opt.roi}")
-    scale = opt.px_per_mm
-    scale_from = "--px-per-mm" if scale else None
-    if opt.calib is not None:
-        scale, scale_from = read_calibration(opt.calib), f"--calib {opt.calib}"
-    bl_mm = robot.body.length_mm if (robot is not None and opt.target == "robot") else None
-    if opt.open_px is None:  # resolved once, into a copy: the caller's options stay as they were
-        opt = dataclasses.replace(opt, open_px=open_px_for(robot, opt.view, scale, opt.target))
 
-    stream = src.frames()
-    total = (opt.end or src.container_frames or 0) - opt.start
-    nbuf = buffer_frames(W, H, total)
-    buf: list[tuple[int, np.ndarray]] = []
-    for k, gray in stream:
-        buf.append((k, gray))
-        if len(buf) == 1 and opt.target == "robot":
-            # the silhouette's moments and offset (both cached) now, while the decoder fills the buffer
-            silhouette_moments(robot, opt.view)
-            if scale:
-                silhouette_offset(robot, opt.view, scale, open_px=opt.open_px)
-        if len(buf) >= nbuf:
-            break
-    bg_frames = [g for _, g in buf]
-    if opt.start > 0 or opt.end is not None:  # the background from the whole video, not the selection
-        bg_frames = _whole_video_frames(path, opt.fps, 25) or bg_frames
-    B = median_background(bg_frames)
-    wl_rejected = False
-    if opt.waterline == "none" or opt.view == "top":
-        wl = None
-        wl_from = "none"
-    elif opt.waterline == "auto":
-        wl = detect_waterline(B[roi[1] : roi[3], roi[0] : roi[2]]) + roi[1]
-        wl_from = "auto (strongest row step of the background)"
-        if not waterline_spans_frame(B[roi[1] : roi[3], roi[0] : roi[2]], wl - roi[1]):
-            wl, wl_from, wl_rejected = None, "auto: no water line spans the frame (none used)", True
-    else:
-        wl = float(opt.waterline)
-        if not 0 <= wl < H:
-            raise InputError(f"--waterline-px: expected a row inside 0..{H - 1}, found {wl}")
-        wl_from = "--waterline-px"
-    polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
-    if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
-        B = median_background(bg_frames, polarity=polarity)
+    def __init__(self, options: TrackOptions, robot: Robot | None) -> None:
+        self.robot = robot
+        scale, scale_from = options.px_per_mm, ("--px-per-mm" if options.px_per_mm else None)
+        if options.calib is not None:
+            scale, scale_from = read_calibration(options.calib), f"--calib {options.calib}"
+        self.scale: float | None = scale
+        self.scale_from: str | None = scale_from
+        robot_target = robot is not None and options.target == "robot"
+        self.bl_mm: float | None = robot.body.length_mm if robot_target else None
+        if options.open_px is None:  # resolved once, into a copy: the caller's options stay as they were
+            options = dataclasses.replace(
+                options, open_px=open_px_for(robot, options.view, scale, options.target)
+            )
+        self.options = options
+        self.bl_px: float | None = scale * self.bl_mm if (scale and self.bl_mm) else None
+        #: known shape (robot at a known scale): every detection is scored against the
+        #: silhouette, and the score chooses the target (quality.py checks it again afterwards)
+        self.extent_ratio = (
+            silhouette_moments(robot, options.view).length_mm / self.bl_mm
+            if (robot_target and robot is not None and self.bl_mm)
+            else 1.0
+        )
+        self.tracks: list[_Tracklet] = []
+        self.alive: list[_Tracklet] = []
+        self._scan_in = 0
+        self.fps = 0.0
+        self.frames: FrameModel | None = None
+        self.det: _Detector | None = None
 
-    # detection at reduced resolution (large frames), precise measurement at full resolution
-    f = max(1, int(round(math.sqrt((roi[2] - roi[0]) * (roi[3] - roi[1]) / 120_000))))
-    det = _Detector(B, roi, polarity, f, opt.open_px)
-    det.calibrate([g for _, g in buf])
-    extent_ratio = silhouette_moments(robot, opt.view).length_mm / bl_mm if opt.target == "robot" else 1.0
-    tracks: list[_Tracklet] = []
-    alive: list[_Tracklet] = []
+    @functools.cached_property
+    def model(self) -> ShapeModel | None:
+        """The robot's shape at the known scale (None: blob, or no scale): what a detection must fit.
 
-    blpx = scale * bl_mm if (scale and bl_mm) else None
-    state = {"scan_in": 0}
+        Every detection is scored against it (:meth:`fit`) and the score chooses the target;
+        :mod:`trackkit.vision.quality` checks the same score afterwards.
+        """
+        opt, robot = self.options, self.robot
+        if robot is None or opt.target != "robot" or not self.scale:
+            return None
+        return silhouette_offset(robot, opt.view, self.scale, open_px=opt.open_px or 3).shape()
 
-    def gates(tr: _Tracklet, k: int) -> tuple[float, float, float, float, float]:
+    # ------------------------------------------------------------------ background model
+    def background_model(self, path: str | Path, src, buf: list[tuple[int, np.ndarray]]) -> FrameModel:
+        """Background, water line and polarity (the background from the whole video with --start/--end)."""
+        opt = self.options
+        W, H = src.width, src.height
+        roi = opt.roi or (0, 0, W, H)
+        roi = (max(roi[0], 0), max(roi[1], 0), min(roi[2], W), min(roi[3], H))
+        if roi[2] - roi[0] < 8 or roi[3] - roi[1] < 8:
+            raise InputError(f"roi: expected a window inside the {W}x{H} video, found {opt.roi}")
+        bg_frames = [g for _, g in buf]
+        if opt.start > 0 or opt.end is not None:  # the background from the whole video, not the selection
+            bg_frames = _whole_video_frames(path, opt.fps, 25) or bg_frames
+        B = median_background(bg_frames)
+        wl_rejected = False
+        wl: float | None
+        if opt.waterline == "none" or opt.view == "top":
+            wl = None
+            wl_from = "none"
+        elif opt.waterline == "auto":
+            wl = detect_waterline(B[roi[1] : roi[3], roi[0] : roi[2]]) + roi[1]
+            wl_from = "auto (strongest row step of the background)"
+            if not waterline_spans_frame(B[roi[1] : roi[3], roi[0] : roi[2]], wl - roi[1]):
+                wl, wl_from, wl_rejected = None, "auto: no water line spans the frame (none used)", True
+        else:
+            wl = float(opt.waterline)
+            if not 0 <= wl < H:
+                raise InputError(f"waterline: expected a row inside 0..{H - 1}, found {wl}")
+            wl_from = "--waterline-px"
+        polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
+        if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
+            B = median_background(bg_frames, polarity=polarity)
+        return FrameModel(B, roi, wl, wl_from, wl_rejected, polarity)
+
+    def start(self, frames: FrameModel, fps: float, calibration: list[np.ndarray]) -> None:
+        """Set up the foreground detector (reduced resolution in large frames) for a run."""
+        roi = frames.roi
+        f = max(1, int(round(math.sqrt((roi[2] - roi[0]) * (roi[3] - roi[1]) / 120_000))))
+        assert self.options.open_px is not None
+        self.det = _Detector(frames.background, roi, frames.polarity, f, self.options.open_px)
+        self.det.calibrate(calibration)
+        self.frames, self.fps = frames, fps
+        self.tracks, self.alive, self._scan_in = [], [], 0
+
+    # ------------------------------------------------------------------ candidates and scoring
+    def candidates(self, gray: np.ndarray) -> list[Candidate]:
+        """Foreground regions of the whole ROI (reduced resolution in large frames), largest first."""
+        assert self.det is not None
+        return self.det.detect(gray)
+
+    def fit(self, blob: Blob) -> float:
+        """Shape fit of a measured region in [0, 1]: the silhouette's at the known scale (1 without one)."""
+        if self.model is None:
+            return 1.0
+        lam1, lam2 = principal_moments(blob.cov)
+        s = shape_scores(
+            np.array([blob.area_px]), np.array([lam1]), np.array([lam2]), self.model, SIGMA_ROBOT
+        )
+        return float(s[0])
+
+    def plausible(self, cand: Candidate) -> bool:
+        """Whether a candidate may start a tracklet: with a known shape, of about the robot's area."""
+        return self.model is None or 0.33 <= cand.area_px / self.model.area_px2 <= 3.0
+
+    # ------------------------------------------------------------------ association
+    def gates(self, tr: _Tracklet, k: int) -> tuple[float, float, float, float, float]:
+        """Prediction (x, y) for frame ``k``, its gate, the one-step speed gate and the size (px)."""
         px, py, gap = tr.predict(k)
-        ref = blpx or tr.size_px() / extent_ratio
-        step_gate = opt.max_speed_bl_s * ref / src.fps * gap + 0.1 * ref + 3.0
+        ref = self.bl_px or tr.size_px() / self.extent_ratio
+        step_gate = self.options.max_speed_bl_s * ref / self.fps * gap + 0.1 * ref + 3.0
         gate = step_gate
         if len(tr.hits) >= 3:  # known velocity: it changes by at most half a body length per frame
             gate = min(gate, (0.5 * ref + 0.3 * tr.speed_px()) * gap + 3.0)  # (+30 % of the speed)
         return px, py, gate, step_gate, ref
 
-    def associate(k: int, gray: np.ndarray, cands: list, pool: list[_Tracklet], seg=None) -> set[int]:
+    def associate(
+        self, k: int, gray: np.ndarray, cands: list[Candidate], pool: list[_Tracklet], seg=None
+    ) -> set[int]:
+        """Extend the tracklets of ``pool`` by the candidates within their gates (greedy, cheapest
+        first); returns the indices of the candidates taken."""
+        assert self.det is not None and self.frames is not None
         pairs = []
         for ti, tr in enumerate(pool):
-            px, py, gate, step_gate, _ = gates(tr, k)
+            px, py, gate, step_gate, _ = self.gates(tr, k)
             area, size = tr.area(), tr.det_length()
             last = tr.blobs[-1]
             for ci, c in enumerate(cands):
@@ -847,14 +937,18 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
                 continue
             used_t.add(ti)
             used_c.add(ci)
-            blob = det.measure(gray, cands[ci], wl, band_hint=pool[ti].speed_px(), seg=seg)
+            blob = self.det.measure(
+                gray, cands[ci], self.frames.waterline_px, band_hint=pool[ti].speed_px(), seg=seg
+            )
             if blob is not None:
-                pool[ti].add(k, blob, cands[ci])
+                pool[ti].add(k, blob, cands[ci], self.fit(blob))
         return used_c
 
-    def follow(k: int, gray: np.ndarray, leader: _Tracklet) -> None:
+    def _follow(self, k: int, gray: np.ndarray, leader: _Tracklet) -> None:
         """Measure a confirmed target in a window around its prediction (full resolution)."""
-        px, py, gate, _, ref = gates(leader, k)
+        assert self.det is not None and self.frames is not None
+        roi = self.frames.roi
+        px, py, gate, _, ref = self.gates(leader, k)
         last = leader.blobs[-1]
         # the last region's box moved to the prediction, grown by a few times the recent
         # prediction error, the rotation of the box and the blur band
@@ -868,77 +962,130 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
             int(min(roi[3], math.ceil(y1 + dy + m))),
         )
         if win[2] - win[0] >= 8 and win[3] - win[1] >= 8:
-            seg, cands = det.detect_window(gray, win)
-            associate(k, gray, cands, [leader], seg)
+            seg, cands = self.det.detect_window(gray, win)
+            self.associate(k, gray, cands, [leader], seg)
             if leader.hits[-1] == k and _clipped(leader.blobs[-1].bbox, win, roi):
                 leader.pop()  # the region reaches the window's edge: measure it again in a wide window
-                half = 0.75 * max(last.length_px, ref * extent_ratio) + gate + 12
+                half = 0.75 * max(last.length_px, ref * self.extent_ratio) + gate + 12
                 win = (
                     int(max(roi[0], math.floor(px - half))),
                     int(max(roi[1], math.floor(py - half))),
                     int(min(roi[2], math.ceil(px + half))),
                     int(min(roi[3], math.ceil(py + half))),
                 )
-                seg, cands = det.detect_window(gray, win)
-                associate(k, gray, cands, [leader], seg)
+                seg, cands = self.det.detect_window(gray, win)
+                self.associate(k, gray, cands, [leader], seg)
 
-    def process(k: int, gray: np.ndarray) -> None:
-        leader = max(alive, key=lambda t: len(t.hits)) if alive else None
-        confirmed = f > 1 and leader is not None and len(leader.hits) >= 10 and leader.hits[-1] == k - 1
+    def step(self, k: int, gray: np.ndarray) -> None:
+        """One frame: follow the confirmed target in a window, or scan the ROI and associate."""
+        assert self.det is not None and self.frames is not None
+        det, alive, opt = self.det, self.alive, self.options
+        leader = max(alive, key=lambda t: t.fit_sum) if alive else None
+        confirmed = (
+            det.f > 1
+            and leader is not None
+            and len(leader.hits) >= 10
+            and leader.hits[-1] == k - 1
+            and leader.recent_fit() >= SCORE_MIN
+        )
         if confirmed:
+            assert leader is not None
             # large frames: a confirmed target is followed in a window, the ROI scanned only
             # every SCAN_EVERY frames (or while other tracklets are alive) for new targets
-            follow(k, gray, leader)
-            state["scan_in"] -= 1
-            if state["scan_in"] > 0 and len(alive) == 1:
+            self._follow(k, gray, leader)
+            self._scan_in -= 1
+            if self._scan_in > 0 and len(alive) == 1:
                 alive[:] = [t for t in alive if k - t.hits[-1] <= opt.max_gap]
-                det.update_threshold(tracks)
+                det.update_threshold(self.tracks)
                 return
-        state["scan_in"] = SCAN_EVERY
-        cands = det.detect(gray)
+        self._scan_in = SCAN_EVERY
+        cands = self.candidates(gray)
         pool = alive
         if confirmed:
+            assert leader is not None
             pool = [t for t in alive if t is not leader]
             if leader.hits[-1] == k:  # its region is taken
                 lb = leader.blobs[-1]
                 near = 0.6 * lb.length_px
                 cands = [c for c in cands if math.hypot(c.x_px - lb.x_px, c.y_px - lb.y_px) > near]
-        used = associate(k, gray, cands, pool)
+        used = self.associate(k, gray, cands, pool)
         # new tracklets: not specks (2 % of the largest region), and once a target is confirmed,
         # only regions of a comparable size (half its area)
         floor = 0.02 * max((c.area_px for c in cands), default=0.0)
         if leader is not None and len(leader.hits) >= 10:
             floor = max(floor, 0.5 * leader.area())
         for ci, c in enumerate(cands):
-            if ci in used or c.area_px < floor:
+            if ci in used or c.area_px < floor or not self.plausible(c):
                 continue
-            blob = det.measure(gray, c, wl, band_hint=0.0)
+            blob = det.measure(gray, c, self.frames.waterline_px, band_hint=0.0)
             if blob is not None:
                 tr = _Tracklet()
-                tr.add(k, blob, c)
-                tracks.append(tr)
+                tr.add(k, blob, c, self.fit(blob))
+                self.tracks.append(tr)
                 alive.append(tr)
         # a tracklet must be confirmed in consecutive frames before it may bridge gaps
         alive[:] = [t for t in alive if k - t.hits[-1] <= (opt.max_gap if len(t.hits) >= 3 else 0)]
-        det.update_threshold(tracks)
+        det.update_threshold(self.tracks)
 
-    for k, gray in buf:
-        process(k, gray)
-    buf_len = len(buf)
-    frame_ids = [k for k, _ in buf]
-    buf = []
-    for k, gray in stream:
-        process(k, gray)
-        frame_ids.append(k)
-    if not frame_ids:
-        raise InputError(f"{path}: expected frames in the selected range, found none")
-    chain = _best_chain(tracks, opt, src.fps, scale * bl_mm if (scale and bl_mm) else None)
-    if opt.init is not None and _seeded(tracks, opt.init, opt.start) is None:
-        x, y, k = opt.init
-        src.warnings.append(
-            f"--init {x:g},{y:g}@{opt.start if k is None else k}: expected a target region there, "
-            "found none; the target was chosen automatically"
+    def best_chain(self) -> list[_Tracklet]:
+        """The tracklets that make the target's track (see :func:`_best_chain`)."""
+        return _best_chain(self.tracks, self.options, self.fps, self.bl_px, self.model is not None)
+
+    # ------------------------------------------------------------------ the run
+    def run(self, path: str | Path) -> TrackResult:
+        """Track the target of one video (or image sequence) from its first selected frame to its last."""
+        opt, robot = self.options, self.robot
+        src = open_source(path, fps=opt.fps, start=opt.start, end=opt.end)
+        stream = src.frames()
+        total = (opt.end or src.container_frames or 0) - opt.start
+        nbuf = buffer_frames(src.width, src.height, total)
+        buf: list[tuple[int, np.ndarray]] = []
+        for k, gray in stream:
+            buf.append((k, gray))
+            if len(buf) == 1 and opt.target == "robot":
+                silhouette_moments(robot, opt.view)  # cached, while the decoder fills the buffer
+                _ = self.model
+            if len(buf) >= nbuf:
+                break
+        frames = self.background_model(path, src, buf)
+        self.start(frames, src.fps, [g for _, g in buf])
+        for k, gray in buf:
+            self.step(k, gray)
+        buf_len = len(buf)
+        frame_ids = [k for k, _ in buf]
+        buf = []
+        for k, gray in stream:
+            self.step(k, gray)
+            frame_ids.append(k)
+        if not frame_ids:
+            raise InputError(f"{path}: expected frames in the selected range, found none")
+        chain = self.best_chain()
+        if opt.init is not None and _seeded(self.tracks, opt.init, opt.start) is None:
+            x, y, k = opt.init
+            src.warnings.append(
+                f"--init {x:g},{y:g}@{opt.start if k is None else k}: expected a target region there, "
+                "found none; the target was chosen automatically"
+            )
+        records = _records(chain, frame_ids)
+        return _finish(
+            path,
+            src,
+            records,
+            opt,
+            robot,
+            self.scale,
+            self.scale_from,
+            frames.waterline_px,
+            frames.waterline_from,
+            frames.polarity,
+            frames.background,
+            buf_len,
+            frames.waterline_rejected,
         )
+
+
+def _records(chain: list[_Tracklet], frame_ids: list[int]) -> list[dict[str, Any]]:
+    """One record per frame: the chain's measured region there (``found``) or nothing."""
     records = []
     by_frame = {k: b for t in chain for k, b in zip(t.hits, t.blobs, strict=True)}
     for k in frame_ids:
@@ -957,9 +1104,22 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
                 edge=b.touches_edge,
             )
         records.append(rec)
-    return _finish(
-        path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len, wl_rejected
-    )
+    return records
+
+
+def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackResult:
+    """Track the target of one video (see the module notes); returns trial, metrics and info.
+
+    A thin wrapper: ``Tracker(options, robot).run(path)``.
+
+    Examples
+    --------
+    >>> track_video("/nonexistent.mp4", TrackOptions(), None)
+    Traceback (most recent call last):
+    ...
+    trackkit.errors.InputError: /nonexistent.mp4: expected a readable video file, found nothing there
+    """
+    return Tracker(options, robot).run(path)
 
 
 def _unwrap_axis(axis: np.ndarray) -> np.ndarray:
