@@ -50,6 +50,7 @@ import dataclasses
 import functools
 import math
 import statistics
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -91,6 +92,7 @@ from trackkit.vision.segment import (
     measure,
 )
 from trackkit.vision.sequence import open_source
+from trackkit.vision.shape import footprint, silhouette_polygons
 from trackkit.vision.silhouette import silhouette_moments
 
 VIEWS = ("side", "top")
@@ -592,22 +594,50 @@ class _Detector:
         return seg, out
 
     def measure(
-        self, gray: np.ndarray, cand: Candidate, wl, *, band_hint: float, seg: Candidates | None = None
+        self,
+        gray: np.ndarray,
+        cand: Candidate,
+        wl,
+        *,
+        band_hint: float,
+        seg: Candidates | None = None,
+        trim: Callable[[Candidates, int, Blob], Candidates | None] | None = None,
     ) -> Blob | None:
-        """Full-resolution soft-edged moments of the candidate's region."""
+        """Full-resolution soft-edged moments of the candidate's region.
+
+        ``trim(seg, label, blob)``: a copy of the segmentation with the region cut to what
+        may belong to the target (the silhouette's footprint at the measured pose), measured
+        again; None keeps the first measurement.
+        """
         band = int(min(8, 2 + math.ceil(0.5 * band_hint)))
-        H, W = self.shape
-        if seg is not None:
-            return measure(
-                seg,
-                cand.label,
-                self.B,
-                gray,
-                polarity=self.polarity,
-                band_px=band,
-                split_row=wl,
-                image_shape=(H, W),
-            )
+        region = (seg, cand.label) if seg is not None else self._region(gray, cand, band)
+        if region is None:
+            return None
+        seg, lab = region
+        blob = self._moments(seg, lab, gray, wl, band)
+        for _ in range(2 if trim is not None else 0):  # the second pass from the better pose
+            assert trim is not None
+            trimmed = trim(seg, lab, blob)
+            if trimmed is None:
+                break
+            seg = trimmed
+            blob = self._moments(seg, lab, gray, wl, band)
+        return blob
+
+    def _moments(self, seg: Candidates, lab: int, gray: np.ndarray, wl, band: int) -> Blob:
+        return measure(
+            seg,
+            lab,
+            self.B,
+            gray,
+            polarity=self.polarity,
+            band_px=band,
+            split_row=wl,
+            image_shape=self.shape,
+        )
+
+    def _region(self, gray: np.ndarray, cand: Candidate, band: int) -> tuple[Candidates, int] | None:
+        """The candidate's region segmented at full resolution in a window around its box."""
         pad = band + self.open_px + 2 * self.f + 4
         bx0, by0, bx1, by1 = cand.bbox
         rx0, ry0, rx1, ry1 = self.roi
@@ -637,16 +667,7 @@ class _Detector:
             cand_full.labels[merged] = lab
             x, y = np.nonzero(merged)[1], np.nonzero(merged)[0]
             cand_full.stats[lab, :4] = (x.min(), y.min(), x.max() - x.min() + 1, y.max() - y.min() + 1)
-        return measure(
-            cand_full,
-            lab,
-            self.B,
-            gray,
-            polarity=self.polarity,
-            band_px=band,
-            split_row=wl,
-            image_shape=(H, W),
-        )
+        return cand_full, lab
 
 
 def _clipped(bbox, win, roi) -> bool:
@@ -898,6 +919,44 @@ class Tracker:
         )
         return float(s[0])
 
+    def measure(self, gray: np.ndarray, cand: Candidate, *, band_hint: float, seg=None) -> Blob | None:
+        """Refinement: the soft-edged moments of a candidate's region, for the robot (known scale)
+        cut to the silhouette's footprint at the measured pose first (:meth:`trim`)."""
+        assert self.det is not None and self.frames is not None
+        trim = self.trim if self.model is not None else None
+        return self.det.measure(gray, cand, self.frames.waterline_px, band_hint=band_hint, seg=seg, trim=trim)
+
+    def trim(self, seg: Candidates, lab: int, blob: Blob) -> Candidates | None:
+        """A copy of ``seg`` whose region ``lab`` keeps only the pixels inside the silhouette's
+        footprint (grown by a margin) at the pose of ``blob``, nose either way (the one covering
+        more of the region); None when nothing falls outside it (the region is the robot alone).
+        """
+        assert self.robot is not None and self.scale and self.bl_px
+        off = silhouette_offset(self.robot, self.options.view, self.scale, open_px=self.options.open_px or 3)
+        bx, by, bw, bh = (int(v) for v in seg.stats[lab, :4])
+        win = (seg.x0 + bx, seg.y0 + by, seg.x0 + bx + bw, seg.y0 + by + bh)
+        region = seg.labels[by : by + bh, bx : bx + bw] == lab
+        n = int(region.sum())
+        margin = max(2.0, 0.05 * self.bl_px) + 2.0
+        polys = silhouette_polygons(self.robot, self.options.view)
+        best, best_in = None, -1
+        for ang in (blob.axis_deg, blob.axis_deg + 180.0):
+            a = math.radians(ang)
+            ref = (
+                blob.x_px - (off.forward_px * math.cos(a) - off.up_px * math.sin(a)),
+                blob.y_px - (-off.forward_px * math.sin(a) - off.up_px * math.cos(a)),
+            )
+            fp = footprint(polys, self.scale, ref, ang, win, margin).astype(bool)
+            n_in = int((region & fp).sum())
+            if n_in > best_in:
+                best, best_in = fp, n_in
+        if n - best_in <= max(2, 0.005 * n) or best_in < 0.5 * n:
+            return None  # nothing to cut, or the pose is too far off for the footprint to help
+        labels = seg.labels.copy()
+        crop = labels[by : by + bh, bx : bx + bw]
+        crop[region & ~best] = 0
+        return dataclasses.replace(seg, labels=labels)
+
     def plausible(self, cand: Candidate) -> bool:
         """Whether a candidate may start a tracklet: with a known shape, of about the robot's area."""
         return self.model is None or 0.33 <= cand.area_px / self.model.area_px2 <= 3.0
@@ -937,9 +996,7 @@ class Tracker:
                 continue
             used_t.add(ti)
             used_c.add(ci)
-            blob = self.det.measure(
-                gray, cands[ci], self.frames.waterline_px, band_hint=pool[ti].speed_px(), seg=seg
-            )
+            blob = self.measure(gray, cands[ci], band_hint=pool[ti].speed_px(), seg=seg)
             if blob is not None:
                 pool[ti].add(k, blob, cands[ci], self.fit(blob))
         return used_c
@@ -1017,7 +1074,7 @@ class Tracker:
         for ci, c in enumerate(cands):
             if ci in used or c.area_px < floor or not self.plausible(c):
                 continue
-            blob = det.measure(gray, c, self.frames.waterline_px, band_hint=0.0)
+            blob = self.measure(gray, c, band_hint=0.0)
             if blob is not None:
                 tr = _Tracklet()
                 tr.add(k, blob, c, self.fit(blob))

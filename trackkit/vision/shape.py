@@ -1,0 +1,77 @@
+"""The robot's silhouette placed at a pose in an image: what a detection is trimmed to.
+
+A region that is the robot plus clutter glued to its edge (bed texture at low
+contrast, a splash, a stub of tether the opening left, a glare spot) has its
+centroid pulled off the body. :func:`footprint` rasterises the silhouette (hull,
+propellers, rudder: :func:`trackkit.vision.silhouette.silhouette_mm`) at the
+video's scale, at a reference point and an angle, grown by a margin; the tracker
+keeps only the region's pixels inside it and measures again (see
+:meth:`trackkit.vision.track.Tracker.measure`). On the robot alone the footprint
+holds the whole region, so nothing changes and the silhouette offset (measured on
+clean renderings) stays valid.
+
+Body frame: x forward, the second axis up (side view) or left (top view); image
+y down; angles counter-clockwise on screen (docs/conventions.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from trackkit.config import Robot
+
+#: Sub-pixel bits of cv2.fillPoly (vertices on a 1/16 px grid).
+_SHIFT = 4
+
+
+_POLYS: dict[tuple[str, str], tuple[np.ndarray, ...]] = {}
+
+
+def silhouette_polygons(robot: Robot, view: str) -> tuple[np.ndarray, ...]:
+    """The silhouette's polygons in the body frame, mm (cached per robot and view)."""
+    from trackkit.vision.silhouette import silhouette_mm
+
+    key = (repr((robot.hull, robot.thrusters, robot.propeller, robot.rudder)), view)
+    if key not in _POLYS:
+        _POLYS[key] = tuple(silhouette_mm(robot, view))
+    return _POLYS[key]
+
+
+def footprint(
+    polys_mm: tuple[np.ndarray, ...] | list[np.ndarray],
+    px_per_mm: float,
+    ref_xy: tuple[float, float],
+    angle_deg: float,
+    window: tuple[int, int, int, int],
+    margin_px: float,
+) -> np.ndarray:
+    """uint8 mask (1 inside) over ``window`` (x0, y0, x1, y1): the silhouette at a pose, grown by a margin.
+
+    Examples
+    --------
+    >>> sq = [np.array([[-5.0, -5.0], [5.0, -5.0], [5.0, 5.0], [-5.0, 5.0]])]
+    >>> m = footprint(sq, 1.0, (20.0, 20.0), 0.0, (0, 0, 40, 40), 0.0)
+    >>> int(m.sum()), int(m[20, 20]), int(m[20, 30])
+    (100, 1, 0)
+    >>> int(footprint(sq, 1.0, (20.0, 20.0), 45.0, (0, 0, 40, 40), 3.0).sum()) > 100
+    True
+    """
+    x0, y0, x1, y1 = window
+    mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    a = math.radians(angle_deg)
+    c, s = math.cos(a), math.sin(a)
+    pts = []
+    for p in polys_mm:
+        u, v = p[:, 0] * px_per_mm, p[:, 1] * px_per_mm
+        # pixel centres at integers: the polygon edge through (x, y) covers the pixel whose centre it contains
+        x = ref_xy[0] + c * u - s * v - x0 + 0.5
+        y = ref_xy[1] - (s * u + c * v) - y0 + 0.5
+        pts.append(np.round(np.column_stack([x, y]) * (1 << _SHIFT)).astype(np.int32))
+    cv2.fillPoly(mask, pts, 1, lineType=cv2.LINE_8, shift=_SHIFT)
+    r = int(math.ceil(margin_px))
+    if r > 0:
+        mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+    return mask
