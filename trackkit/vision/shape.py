@@ -50,6 +50,10 @@ def footprint(
 ) -> np.ndarray:
     """uint8 mask (1 inside) over ``window`` (x0, y0, x1, y1): the silhouette at a pose, grown by a margin.
 
+    ``cv2.fillPoly`` sets the pixels the outline passes through too, so even with no
+    margin the mask is about one pixel wider than the silhouette all round (a
+    footprint errs on the side of keeping the body).
+
     Examples
     --------
     >>> sq = [np.array([[-5.0, -5.0], [5.0, -5.0], [5.0, 5.0], [-5.0, 5.0]])]
@@ -66,12 +70,14 @@ def footprint(
     pts = []
     for p in polys_mm:
         u, v = p[:, 0] * px_per_mm, p[:, 1] * px_per_mm
-        # pixel centres at integers: the polygon edge through (x, y) covers the pixel whose centre it contains
-        x = ref_xy[0] + c * u - s * v - x0 + 0.5
-        y = ref_xy[1] - (s * u + c * v) - y0 + 0.5
+        # pixel centres at integers, as in the image coordinates of the tracker and the renderer
+        x = ref_xy[0] + c * u - s * v - x0
+        y = ref_xy[1] - (s * u + c * v) - y0
         pts.append(np.round(np.column_stack([x, y]) * (1 << _SHIFT)).astype(np.int32))
     cv2.fillPoly(mask, pts, 1, lineType=cv2.LINE_8, shift=_SHIFT)
     r = int(math.ceil(margin_px))
     if r > 0:
-        mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+        return np.asarray(
+            cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+        )
     return mask

@@ -615,7 +615,7 @@ class _Detector:
             return None
         seg, lab = region
         blob = self._moments(seg, lab, gray, wl, band)
-        for _ in range(2 if trim is not None else 0):  # the second pass from the better pose
+        for _ in range(3 if trim is not None else 0):  # each pass from the better pose
             assert trim is not None
             trimmed = trim(seg, lab, blob)
             if trimmed is None:
@@ -827,7 +827,7 @@ class Tracker:
         self.scale: float | None = scale
         self.scale_from: str | None = scale_from
         robot_target = robot is not None and options.target == "robot"
-        self.bl_mm: float | None = robot.body.length_mm if robot_target else None
+        self.bl_mm: float | None = robot.body.length_mm if (robot is not None and robot_target) else None
         if options.open_px is None:  # resolved once, into a copy: the caller's options stay as they were
             options = dataclasses.replace(
                 options, open_px=open_px_for(robot, options.view, scale, options.target)
@@ -937,9 +937,9 @@ class Tracker:
         win = (seg.x0 + bx, seg.y0 + by, seg.x0 + bx + bw, seg.y0 + by + bh)
         region = seg.labels[by : by + bh, bx : bx + bw] == lab
         n = int(region.sum())
-        margin = max(2.0, 0.05 * self.bl_px) + 2.0
+        margin = 1.5 + 0.02 * self.bl_px  # the blur rim; the pose error shrinks pass by pass
         polys = silhouette_polygons(self.robot, self.options.view)
-        best, best_in = None, -1
+        best, best_in = np.zeros_like(region), -1
         for ang in (blob.axis_deg, blob.axis_deg + 180.0):
             a = math.radians(ang)
             ref = (
@@ -1099,7 +1099,7 @@ class Tracker:
         buf: list[tuple[int, np.ndarray]] = []
         for k, gray in stream:
             buf.append((k, gray))
-            if len(buf) == 1 and opt.target == "robot":
+            if len(buf) == 1 and opt.target == "robot" and robot is not None:
                 silhouette_moments(robot, opt.view)  # cached, while the decoder fills the buffer
                 _ = self.model
             if len(buf) >= nbuf:
