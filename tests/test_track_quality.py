@@ -195,9 +195,9 @@ def test_steep_tether_to_the_border_is_cut_off(tethered):
     # the rudder still biases the centroid by under a pixel (the 0.5 px target is not met here)
     assert np.nanmedian(err) <= 1.0
     ok = (d["flag"] == "ok").to_numpy()
-    assert ok.all() and (err[ok] <= 0.5 * res.info["body_length_px"]).all()
+    assert ok.all() and (err[ok] <= 0.5 * res.info.body_length_px).all()
     assert "score" in d and (d.loc[d["flag"] == "ok", "score"] >= 0.35).all()
-    assert res.info["verdict"] == "ok"
+    assert res.info.verdict == "ok"
 
 
 def test_dark_patch_larger_than_the_robot_is_never_an_ok_lock(tmp_path, leap_render):
@@ -215,7 +215,7 @@ def test_dark_patch_larger_than_the_robot_is_never_an_ok_lock(tmp_path, leap_ren
     err = np.hypot(d["x_px"] - gt["x_px"], d["y_px"] - gt["y_px"]).to_numpy()
     ok = (d["flag"] == "ok").to_numpy()
     assert ok.sum() >= 0.5 * len(d)
-    assert not (ok & ~(err <= 0.5 * res.info["body_length_px"])).any()
+    assert not (ok & ~(err <= 0.5 * res.info.body_length_px)).any()
 
 
 @pytest.fixture(scope="module")
@@ -237,17 +237,17 @@ def ball(tmp_path_factory):
 def test_ball_as_robot_fails_loudly_and_as_blob_tracks(ball):
     path, gt = ball
     res = track_video(path, TrackOptions(view="side", target="robot", waterline="auto"), ROBOT)
-    assert res.info["verdict"] == "failed"
+    assert res.info.verdict == "failed"
     assert (res.trial.data["flag"] == "lost").all()
-    assert any("use --target blob?" in w for w in res.info["warnings"])
-    assert any("no water line spans the frame" in w for w in res.info["warnings"])
+    assert any("use --target blob?" in w for w in res.info.warnings)
+    assert any("no water line spans the frame" in w for w in res.info.warnings)
     assert math.isnan(res.metrics["max_speed_bl_s"])
     blob = track_video(path, TrackOptions(view="side", target="blob", waterline="none"), ROBOT)
     d = blob.trial.data
     ok = d["flag"] == "ok"
     err = np.hypot(d["x_px"] - gt["x_px"], d["y_px"] - gt["y_px"])[ok]
     assert ok.sum() >= 30 and err.median() <= 0.5
-    assert "pitch_at_exit_deg" not in blob.metrics and blob.info["reference_point"].startswith(
+    assert "pitch_at_exit_deg" not in blob.metrics and blob.info.reference_point.startswith(
         "blob centroid"
     )
 
@@ -266,7 +266,7 @@ def test_init_picks_the_clicked_target(tmp_path):
         d = res.trial.data[res.trial.data["flag"] == "ok"]
         assert len(d) >= 25 and np.abs(d["y_px"] - y).max() < 1.0
     res = track_video(path, TrackOptions(view="top", target="blob", init=(300.0, 5.0, None)), ROBOT)
-    assert any("--init 300,5@0: expected a target region there" in w for w in res.info["warnings"])
+    assert any("--init 300,5@0: expected a target region there" in w for w in res.info.warnings)
 
 
 def test_image_sequence_tracks_like_the_video(tmp_path, ball):
@@ -305,6 +305,6 @@ def test_wrong_fps_is_named(ball):
     opts = TrackOptions(view="side", target="blob", waterline="none", px_per_mm=3400 / 9810, fps=25.0)
     res = track_video(path, opts, ROBOT)
     assert res.metrics["flight_g_m_s2"] == pytest.approx(9.81 / 16, rel=0.05)
-    assert res.info["verdict"] == "suspect"
+    assert res.info.verdict == "suspect"
     hint = re.compile(r"check --fps: --fps is 25 \((99|100|101) fps would give 9\.81\)")
-    assert any(hint.search(w) for w in res.info["warnings"]), res.info["warnings"]
+    assert any(hint.search(w) for w in res.info.warnings), res.info.warnings

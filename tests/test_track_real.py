@@ -22,7 +22,7 @@ def test_ball_toss_gives_g():
     )
     result = track_video(video, opts, load_robot())
     assert result.metrics["flight_g_m_s2"] == pytest.approx(9.81, rel=0.03)
-    assert result.info["frames_tracked"] >= 18  # the ball is in the window from frame 11 to 30
+    assert result.info.frames_tracked >= 18  # the ball is in the window from frame 11 to 30
 
 
 def test_zebrafish_escape_tracked_in_every_frame():
@@ -35,5 +35,5 @@ def test_zebrafish_escape_tracked_in_every_frame():
     m = result.metrics
     assert m["max_turn_rate_deg_s"] > 1000.0  # a C-start turns at thousands of degrees per second
     assert m["max_speed_bl_s"] > 5.0
-    assert 60 < result.info["body_length_px"] < 140  # about 100 px
-    assert np.isnan(d["x_mm"]).all() and result.info["px_per_mm"] is None  # no scale: BL units only
+    assert 60 < result.info.body_length_px < 140  # about 100 px
+    assert np.isnan(d["x_mm"]).all() and result.info.px_per_mm is None  # no scale: BL units only

@@ -62,7 +62,7 @@ def test_no_wrong_lock_is_flagged_ok(outcomes):
 
 def test_an_ok_verdict_is_close(outcomes):
     for scene, result, _ in outcomes:
-        if result is None or result.info["verdict"] != "ok":
+        if result is None or result.info.verdict != "ok":
             continue
         d, gt = result.trial.data, scene.truth
         ok = (d["flag"] == "ok").to_numpy()

@@ -106,6 +106,6 @@ def test_track_trial_schema(side):
 def test_auto_waterline_and_estimated_scale(side):
     info, _, _ = side
     result = track_video(VIDEO / "side_leap.mp4", TrackOptions(view="side", waterline="auto"), load_robot())
-    assert abs(result.info["waterline_px"] - info["waterline_px"]) < 1.5
-    assert result.info["px_per_mm"] == pytest.approx(info["px_per_mm"], rel=0.02)
+    assert abs(result.info.waterline_px - info["waterline_px"]) < 1.5
+    assert result.info.px_per_mm == pytest.approx(info["px_per_mm"], rel=0.02)
     assert abs(result.metrics["leap_height_bl"] - info["metrics"]["leap_height_bl"]) <= 0.05

@@ -104,10 +104,10 @@ def test_gaps_interpolated_or_split(tmp_path):
         w.release()
     short = track_video(tmp_path / "short.mkv", TrackOptions(view="top", px_per_mm=1.5), ROBOT)
     flags = short.trial.data["flag"].to_numpy()
-    assert list(flags[12:15]) == ["interpolated"] * 3 and short.info["segments"] == 1
+    assert list(flags[12:15]) == ["interpolated"] * 3 and short.info.segments == 1
     longg = track_video(tmp_path / "long.mkv", TrackOptions(view="top", px_per_mm=1.5), ROBOT)
     assert (longg.trial.data["flag"].to_numpy()[12:24] == "lost").all()
-    assert longg.info["segments"] == 2 and any("not found" in w for w in longg.info["warnings"])
+    assert longg.info.segments == 2 and any("not found" in w for w in longg.info.warnings)
 
 
 def test_duplicated_frames_warned_and_fps_override(tmp_path):

@@ -268,7 +268,7 @@ def _run_track(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
     robot = load_robot(params.get("robot"))
     result = track_video(params["input"], options, robot)
     write_outputs(result, job_dir, robot=robot)  # the same files as `trackkit track --out`
-    return {**_scalars(result.metrics), "tracked_frames": result.info.get("frames_tracked")}
+    return {**_scalars(result.metrics), "tracked_frames": result.info.frames_tracked}
 
 
 _TELEMETRY_OPTS = {"robot": None, "protocol": None}

@@ -32,11 +32,11 @@ def write_rrd(result, video: str | Path, path: str | Path, *, robot=None) -> Pat
     by_frame = {int(f): i for i, f in enumerate(d["frame"].to_numpy())}
     keep_every = max(1, int(math.ceil(len(d) / MAX_FRAMES)))
     polys = (
-        silhouette_mm(robot, result.info["view"])
-        if (robot is not None and result.info["target"] == "robot" and result.info["px_per_mm"])
+        silhouette_mm(robot, result.info.view)
+        if (robot is not None and result.info.target == "robot" and result.info.px_per_mm)
         else []
     )
-    scale = result.info["px_per_mm"]
+    scale = result.info.px_per_mm
     with atomic_path(path) as tmp:
         rec = rr.RecordingStream(application_id="trackkit_track")
         rec.save(str(tmp))
@@ -59,7 +59,7 @@ def write_rrd(result, video: str | Path, path: str | Path, *, robot=None) -> Pat
                         x, y = float(d["x_px"].iat[i]), float(d["y_px"].iat[i])
                         a = math.radians(float(d["angle_deg"].iat[i]))
                         rec.log("video/reference_point", rr.Points2D([[x, y]], radii=3.0))
-                        L = 0.5 * (result.info["body_length_px"] or 40.0)
+                        L = 0.5 * (result.info.body_length_px or 40.0)
                         rec.log(
                             "video/axis",
                             rr.LineStrips2D([[[x, y], [x + L * math.cos(a), y - L * math.sin(a)]]]),
@@ -76,7 +76,7 @@ def write_rrd(result, video: str | Path, path: str | Path, *, robot=None) -> Pat
         finally:
             cap.release()
         times = rr.TimeColumn("time", duration=t)
-        rate = "pitch_rate_deg_s" if result.info["view"] == "side" else "turn_rate_deg_s"
+        rate = "pitch_rate_deg_s" if result.info.view == "side" else "turn_rate_deg_s"
         for name in ("speed_bl_s", rate):
             if name in d:
                 vals = d[name].to_numpy(float)

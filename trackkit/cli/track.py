@@ -130,11 +130,11 @@ def track(
                 pd.DataFrame([metrics_row(r) for r in results]).to_csv(tmp, index=False)
             write_json(out / "metrics.json", [metrics_document(r) for r in results])
     for r in results:  # on stderr whatever the output format, one line each
-        name = Path(r.info["video"]).name
-        for w in r.info["warnings"]:
+        name = Path(r.info.video).name
+        for w in r.info.warnings:
             typer.echo(f"warning: {name}: {w}", err=True)
-        if r.info["verdict"] != "ok":
-            typer.echo(f"verdict: {name}: {r.info['verdict']}", err=True)
+        if r.info.verdict != "ok":
+            typer.echo(f"verdict: {name}: {r.info.verdict}", err=True)
     if json:
         docs = [metrics_document(r) for r in results]
         print_json(docs[0] if len(docs) == 1 else docs)

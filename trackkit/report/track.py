@@ -28,23 +28,23 @@ SIDE_ROW, TOP_ROW = leap.KEYS, swim.KEYS
 def metrics_document(result) -> dict[str, Any]:
     """``metrics.json``: the metric keys at the top level, their definitions, the run's verdict and
     warnings, and how it was tracked."""
-    doc = {"video": result.info["video"], "view": result.info["view"]}
+    doc = {"video": result.info.video, "view": result.info.view}
     doc.update(result.metrics)
-    doc["verdict"] = result.info["verdict"]  # the self-check (trackkit.vision.quality)
-    doc["warnings"] = list(result.info["warnings"])
-    doc["tracking"] = {k: v for k, v in result.info.items() if k not in ("video", "view")}
+    doc["verdict"] = result.info.verdict  # the self-check (trackkit.vision.quality)
+    doc["warnings"] = list(result.info.warnings)
+    doc["tracking"] = {k: v for k, v in result.info.to_dict().items() if k not in ("video", "view")}
     return doc
 
 
 def metrics_row(result) -> dict[str, Any]:
     """One row of the several-videos table."""
-    keys = SIDE_ROW if result.info["view"] == "side" else TOP_ROW
-    row: dict[str, Any] = {"video": Path(result.info["video"]).name, "view": result.info["view"]}
+    keys = SIDE_ROW if result.info.view == "side" else TOP_ROW
+    row: dict[str, Any] = {"video": Path(result.info.video).name, "view": result.info.view}
     for k in keys:
         v = result.metrics.get(k)
         row[k] = None if v is None or (isinstance(v, float) and not math.isfinite(v)) else round(float(v), 4)
-    row["tracked"] = f"{result.info['frames_tracked']}/{result.info['frames']}"
-    row["verdict"] = result.info["verdict"]
+    row["tracked"] = f"{result.info.frames_tracked}/{result.info.frames}"
+    row["verdict"] = result.info.verdict
     return row
 
 
@@ -57,8 +57,8 @@ def figures(result, out_dir: str | Path, *, prefix: str = "") -> list[Path]:
 
     out = Path(out_dir)
     d = result.trial.data
-    side = result.info["view"] == "side"
-    mm = result.info["px_per_mm"] is not None
+    side = result.info.view == "side"
+    mm = result.info.px_per_mm is not None
     written = []
 
     def save(fig, name: str) -> None:
@@ -82,13 +82,13 @@ def figures(result, out_dir: str | Path, *, prefix: str = "") -> list[Path]:
     interp = d["flag"].to_numpy() == "interpolated"
     if interp.any():
         ax.plot(x[interp], v[interp], "o", ms=3, color="C1", label="interpolated")
-    if side and result.info["waterline_px"] is not None and mm:
+    if side and result.info.waterline_px is not None and mm:
         ax.axhline(0.0, color="C2", lw=1.0, label="water line")
     ax.set_xlabel(f"x ({unit})")
     ax.set_ylabel(f"{'z' if side else 'y'} ({unit})")
     if not side:
         ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(f"{Path(result.info['video']).name}: trajectory")
+    ax.set_title(f"{Path(result.info.video).name}: trajectory")
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     save(fig, "trajectory")
@@ -103,7 +103,7 @@ def figures(result, out_dir: str | Path, *, prefix: str = "") -> list[Path]:
         axes[1].plot(t, d[rate], color="C3")
     axes[1].set_ylabel(("pitch" if side else "turn") + " rate (°/s)")
     axes[1].set_xlabel("t (s)")
-    window = result.info["smoother"]
+    window = result.info.smoother
     axes[0].set_title(
         f"Savitzky-Golay, {window['window_samples']} samples, degree {window['polyorder']}", fontsize=9
     )
@@ -124,13 +124,13 @@ def write_overlay(result, video: str | Path, path: str | Path, robot=None) -> Pa
     code = FOURCC.get(path.suffix.lower(), "mp4v")
     d = result.trial.data.set_index("frame")
     polys = (
-        silhouette_mm(robot, result.info["view"])
-        if (robot is not None and result.info["target"] == "robot")
+        silhouette_mm(robot, result.info.view)
+        if (robot is not None and result.info.target == "robot")
         else []
     )
-    scale = result.info["px_per_mm"]
+    scale = result.info.px_per_mm
     cap = cv2.VideoCapture(str(opencv_path(video)))
-    fps = result.info["fps"]
+    fps = result.info.fps
     trail: list[tuple[int, int]] = []
     with atomic_path(path) as tmp:
         writer = None
@@ -158,7 +158,7 @@ def write_overlay(result, video: str | Path, path: str | Path, robot=None) -> Pa
                             py = y - scale * (s * p[:, 0] + c * p[:, 1])
                             pts = np.round(np.column_stack([px, py]) * 16).astype(np.int32)
                             cv2.polylines(img, [pts], True, (0, 200, 255), 1, cv2.LINE_AA, 4)
-                    L = 0.5 * (result.info["body_length_px"] or 40.0)
+                    L = 0.5 * (result.info.body_length_px or 40.0)
                     tip = (int(round((x + L * math.cos(a)) * 16)), int(round((y - L * math.sin(a)) * 16)))
                     cv2.line(img, trail[-1], tip, (0, 0, 255), 1, cv2.LINE_AA, 4)
                     cv2.circle(img, trail[-1], 3 * 16, (0, 0, 255), 1, cv2.LINE_AA, 4)
@@ -189,11 +189,11 @@ def write_outputs(
     ]
     files += figures(result, out)
     if overlay:
-        files.append(write_overlay(result, result.info["video"], out / "overlay.mp4", robot))
+        files.append(write_overlay(result, result.info.video, out / "overlay.mp4", robot))
     if rrd:
         from trackkit.viz import write_rrd
 
-        files.append(write_rrd(result, result.info["video"], out / "track.rrd", robot=robot))
+        files.append(write_rrd(result, result.info.video, out / "track.rrd", robot=robot))
     return files
 
 
@@ -203,14 +203,14 @@ def markdown(result, files: list[Path], base: Path | None = None) -> str:
     defs = "\n".join(f"- `{k}`: {v}" for k, v in result.metrics["definitions"].items())
     info = result.info
     notes = (
-        f"{info['frames_tracked']}/{info['frames']} frames tracked, "
-        f"{info['frames_interpolated']} interpolated; "
-        f"scale {info['px_per_mm'] if info['px_per_mm'] else 'none'} px/mm ({info['scale_from']}); "
-        f"water line {info['waterline_from']}; nose from {info['nose_from']}; "
-        f"reference point: {info['reference_point']}. Verdict: **{info['verdict']}**."
+        f"{info.frames_tracked}/{info.frames} frames tracked, "
+        f"{info.frames_interpolated} interpolated; "
+        f"scale {info.px_per_mm if info.px_per_mm else 'none'} px/mm ({info.scale_from}); "
+        f"water line {info.waterline_from}; nose from {info.nose_from}; "
+        f"reference point: {info.reference_point}. Verdict: **{info.verdict}**."
     )
-    if info["warnings"]:
-        notes += "\n\nWarnings:\n\n" + "\n".join(f"- {w}" for w in info["warnings"])
+    if info.warnings:
+        notes += "\n\nWarnings:\n\n" + "\n".join(f"- {w}" for w in info.warnings)
     links = "\n".join(
         f"![{p.stem}]({p.relative_to(base) if base else p.name})" for p in files if p.suffix == ".png"
     )

@@ -218,23 +218,72 @@ def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
     return vals  # type: ignore[return-value]
 
 
+@dataclass(frozen=True)
+class TrackInfo:
+    """How a video was tracked (``metrics.json``'s ``tracking`` block; :meth:`to_dict` keeps its keys).
+
+    Examples
+    --------
+    >>> info = TrackInfo(video="a.mp4", view="side", target="robot", frames=10, frames_tracked=9)
+    >>> info.to_dict()["frames_tracked"], info.verdict
+    (9, 'ok')
+    """
+
+    video: str
+    view: str
+    target: str
+    frames: int
+    frames_tracked: int  # detections that passed the self-check
+    frames_interpolated: int = 0
+    frames_lost: int = 0
+    segments: int = 1
+    fps: float = math.nan
+    timing: str = ""
+    px_per_mm: float | None = None
+    scale_from: str | None = None
+    body_length_px: float = math.nan
+    waterline_px: float | None = None
+    waterline_from: str = "none"
+    polarity: str = "dark"
+    nose_from: str = ""
+    reference_point: str = ""
+    background_frames: int = 0
+    smoother: dict[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    verdict: str = "ok"
+    frames_ok: int = 0
+    median_score: float = math.nan
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (the keys other tools read), warnings as a list."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out["warnings"] = list(self.warnings)
+        out["smoother"] = dict(self.smoother)
+        return out
+
+
 @dataclass
 class TrackResult:
     """A tracked video: the trial, its metrics and how it was measured."""
 
     trial: Trial
     metrics: dict[str, Any]
-    info: dict[str, Any]
+    info: TrackInfo
     background: np.ndarray | None = None
 
     @property
     def quality(self) -> dict[str, Any]:
         """How well the target was followed: frame counts, segments, tracked fraction, warnings."""
-        keys = ("frames", "frames_tracked", "frames_interpolated", "frames_lost", "segments", "warnings")
-        out = {k: self.info[k] for k in keys if k in self.info}
-        frames = int(self.info.get("frames") or 0)
-        out["tracked_fraction"] = float(self.info.get("frames_tracked", 0)) / frames if frames else 0.0
-        return out
+        i = self.info
+        return {
+            "frames": i.frames,
+            "frames_tracked": i.frames_tracked,
+            "frames_interpolated": i.frames_interpolated,
+            "frames_lost": i.frames_lost,
+            "segments": i.segments,
+            "warnings": list(i.warnings),
+            "tracked_fraction": i.frames_tracked / i.frames if i.frames else 0.0,
+        }
 
 
 # ----------------------------------------------------------------------------- silhouette offset
@@ -1353,7 +1402,7 @@ def _finish(
         robot=robot.name if (robot is not None and opt.target == "robot") else None,
         provenance=[{"file": str(path), "tool": "trackkit track"}],
     )
-    info = {
+    fields = {
         "video": str(path),
         "view": opt.view,
         "target": opt.target,
@@ -1379,9 +1428,8 @@ def _finish(
         ),
         "background_frames": int(buf_len),
         "smoother": opt.smoother.info(src.fps),
-        "warnings": warnings,
     }
-    meta["extra"] = {"tracking": info, "smoother": opt.smoother.info(src.fps)}
+    meta["extra"] = {"tracking": {**fields, "warnings": warnings}, "smoother": opt.smoother.info(src.fps)}
     trial_units = make_trial(data, origin=str(path), **meta)
     if nofit:
         from trackkit.analysis import leap, swim
@@ -1421,9 +1469,14 @@ def _finish(
     )
     verdict, quality = run_warnings(facts)
     warnings.extend(quality)
-    info["verdict"] = verdict
-    info["frames_ok"] = int(len(ok_idx))
-    info["median_score"] = facts.median_score
+    info = TrackInfo(
+        **fields,
+        warnings=tuple(warnings),
+        verdict=verdict,
+        frames_ok=int(len(ok_idx)),
+        median_score=facts.median_score,
+    )
+    meta["extra"] = {"tracking": info.to_dict(), "smoother": opt.smoother.info(src.fps)}
     out = data.copy()
     if not mm_known:
         for c in out.columns:
