@@ -69,9 +69,7 @@ def test_footprint_has_the_silhouettes_area_and_follows_the_pose(view, angle):
         np.dot(hull[:, 0], np.roll(hull[:, 1], 1)) - np.dot(hull[:, 1], np.roll(hull[:, 0], 1))
     )
     m = footprint([hull], s, (150.0, 120.0), angle, (0, 0, 300, 240), 0.0)
-    area = hull_area_mm2 * s * s
-    perimeter = float(np.hypot(*np.diff(hull, axis=0, append=hull[:1]).T).sum()) * s
-    assert area <= m.sum() <= area + 0.5 * perimeter  # the outline's pixels are in: at most half a px more
+    assert m.sum() == pytest.approx(hull_area_mm2 * s * s, rel=0.01)  # a pixel is in when its centre is
     ys, xs = np.nonzero(m)
     # the hull outline centroid is the reference point (docs/conventions.md)
     assert abs(xs.mean() - 150.0) < 0.3 and abs(ys.mean() - 120.0) < 0.3

@@ -22,10 +22,7 @@ import cv2
 import numpy as np
 
 from trackkit.config import Robot
-
-#: Sub-pixel bits of cv2.fillPoly (vertices on a 1/16 px grid).
-_SHIFT = 4
-
+from trackkit.vision.render import fill_convex
 
 _POLYS: dict[tuple[str, str], tuple[np.ndarray, ...]] = {}
 
@@ -40,6 +37,22 @@ def silhouette_polygons(robot: Robot, view: str) -> tuple[np.ndarray, ...]:
     return _POLYS[key]
 
 
+def _posed(
+    polys_mm: tuple[np.ndarray, ...] | list[np.ndarray],
+    px_per_mm: float,
+    ref_xy: tuple[float, float],
+    angle_deg: float,
+) -> list[np.ndarray]:
+    """Body-frame mm polygons -> image px (y down): reference point at ``ref_xy``, nose at ``angle_deg``."""
+    a = math.radians(angle_deg)
+    c, s = math.cos(a), math.sin(a)
+    out = []
+    for p in polys_mm:
+        u, v = p[:, 0] * px_per_mm, p[:, 1] * px_per_mm
+        out.append(np.column_stack([ref_xy[0] + c * u - s * v, ref_xy[1] - (s * u + c * v)]))
+    return out
+
+
 def footprint(
     polys_mm: tuple[np.ndarray, ...] | list[np.ndarray],
     px_per_mm: float,
@@ -50,9 +63,7 @@ def footprint(
 ) -> np.ndarray:
     """uint8 mask (1 inside) over ``window`` (x0, y0, x1, y1): the silhouette at a pose, grown by a margin.
 
-    ``cv2.fillPoly`` sets the pixels the outline passes through too, so even with no
-    margin the mask is about one pixel wider than the silhouette all round (a
-    footprint errs on the side of keeping the body).
+    A pixel is inside when its centre is (the renderer's rule, :func:`trackkit.vision.render.fill_convex`).
 
     Examples
     --------
@@ -65,19 +76,11 @@ def footprint(
     """
     x0, y0, x1, y1 = window
     mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
-    a = math.radians(angle_deg)
-    c, s = math.cos(a), math.sin(a)
-    pts = []
-    for p in polys_mm:
-        u, v = p[:, 0] * px_per_mm, p[:, 1] * px_per_mm
-        # pixel centres at integers, as in the image coordinates of the tracker and the renderer
-        x = ref_xy[0] + c * u - s * v - x0
-        y = ref_xy[1] - (s * u + c * v) - y0
-        pts.append(np.round(np.column_stack([x, y]) * (1 << _SHIFT)).astype(np.int32))
-    cv2.fillPoly(mask, pts, 1, lineType=cv2.LINE_8, shift=_SHIFT)
+    fill_convex(mask, [q - [x0, y0] for q in _posed(polys_mm, px_per_mm, ref_xy, angle_deg)], 1)
     r = int(math.ceil(margin_px))
     if r > 0:
         return np.asarray(
             cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
         )
     return mask
+
