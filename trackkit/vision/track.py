@@ -940,7 +940,37 @@ class Tracker:
         polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
         if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
             B = median_background(bg_frames, polarity=polarity)
-        return FrameModel(B, roi, wl, wl_from, wl_rejected, polarity)
+        frames = FrameModel(B, roi, wl, wl_from, wl_rejected, polarity)
+        if opt.polarity == "auto" and self.model is not None:
+            frames = self.polarity_by_fit(frames, bg_frames, [g for _, g in buf])
+        return frames
+
+    def polarity_by_fit(
+        self, frames: FrameModel, bg_frames: list[np.ndarray], sample: list[np.ndarray]
+    ) -> FrameModel:
+        """The polarity (dark or bright) under which the buffered frames hold a region that fits the
+        silhouette best; ``frames`` unchanged when neither does (median best fit under SCORE_MIN).
+
+        The brightness statistics of ``auto`` are fooled by a textured bed or patches with more
+        contrast than the robot; the robot's shape is not.
+        """
+        fits = {}
+        models = {}
+        for pol in ("dark", "bright"):
+            B = frames.background if pol == frames.polarity else median_background(bg_frames, polarity=pol)
+            fm = dataclasses.replace(frames, background=B, polarity=pol)
+            self.start(fm, self.fps or 1.0, sample)
+            best = []
+            for g in sample[:: max(1, len(sample) // 5)][:5]:
+                top = 0.0
+                for c in [c for c in self.candidates(g) if self.plausible(c)][:4]:
+                    b = self.measure(g, c, band_hint=0.0)
+                    top = max(top, self.fit(b)) if b is not None else top
+                best.append(top)
+            fits[pol], models[pol] = float(np.median(best)) if best else 0.0, fm
+        pol = max(fits, key=lambda p: fits[p])
+        self.det, self.frames = None, None
+        return models[pol] if fits[pol] >= SCORE_MIN else frames
 
     def start(self, frames: FrameModel, fps: float, calibration: list[np.ndarray]) -> None:
         """Set up the foreground detector (reduced resolution in large frames) for a run."""
