@@ -69,7 +69,9 @@ def test_footprint_has_the_silhouettes_area_and_follows_the_pose(view, angle):
         np.dot(hull[:, 0], np.roll(hull[:, 1], 1)) - np.dot(hull[:, 1], np.roll(hull[:, 0], 1))
     )
     m = footprint([hull], s, (150.0, 120.0), angle, (0, 0, 300, 240), 0.0)
-    assert m.sum() == pytest.approx(hull_area_mm2 * s * s, rel=0.01)  # a pixel is in when its centre is
+    area = hull_area_mm2 * s * s
+    perimeter = float(np.hypot(*np.diff(hull, axis=0, append=hull[:1]).T).sum()) * s
+    assert area <= m.sum() <= area + 0.75 * perimeter  # the outline's pixels are in too
     ys, xs = np.nonzero(m)
     # the hull outline centroid is the reference point (docs/conventions.md)
     assert abs(xs.mean() - 150.0) < 0.3 and abs(ys.mean() - 120.0) < 0.3
@@ -134,7 +136,7 @@ def test_trim_cuts_clutter_glued_to_the_body_and_leaves_the_robot_alone(view, an
     assert errs[False, "refined"] == pytest.approx(errs[False, "raw"], abs=1e-9)  # nothing to cut
     assert errs[False, "refined"] < 0.3
     assert errs[True, "raw"] > 2.0  # the clutter pulls the plain moments off the body
-    # what falls inside the footprint's margin stays: measured 2.5 -> 1.2 px (side), 3.1 -> 1.8 px (top)
+    # what falls inside the footprint's margin stays (measured: side 2.5 -> 1.1 px, top 3.1 -> 1.4 px)
     assert errs[True, "refined"] < 0.6 * errs[True, "raw"]
 
 

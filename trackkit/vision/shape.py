@@ -22,7 +22,9 @@ import cv2
 import numpy as np
 
 from trackkit.config import Robot
-from trackkit.vision.render import fill_convex
+
+#: Sub-pixel bits of the polygon vertices given to cv2.fillPoly (a 1/16 px grid).
+_SHIFT = 4
 
 _POLYS: dict[tuple[str, str], tuple[np.ndarray, ...]] = {}
 
@@ -63,24 +65,29 @@ def footprint(
 ) -> np.ndarray:
     """uint8 mask (1 inside) over ``window`` (x0, y0, x1, y1): the silhouette at a pose, grown by a margin.
 
-    A pixel is inside when its centre is (the renderer's rule, :func:`trackkit.vision.render.fill_convex`).
+    ``cv2.fillPoly`` also sets the pixels the outline passes through: with no margin the
+    mask is up to a pixel wider than the silhouette all round (a footprint errs on the
+    side of keeping the body).
 
     Examples
     --------
     >>> sq = [np.array([[-5.0, -5.0], [5.0, -5.0], [5.0, 5.0], [-5.0, 5.0]])]
     >>> m = footprint(sq, 1.0, (20.0, 20.0), 0.0, (0, 0, 40, 40), 0.0)
     >>> int(m.sum()), int(m[20, 20]), int(m[20, 30])
-    (100, 1, 0)
+    (121, 1, 0)
     >>> int(footprint(sq, 1.0, (20.0, 20.0), 45.0, (0, 0, 40, 40), 3.0).sum()) > 100
     True
     """
     x0, y0, x1, y1 = window
     mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
-    fill_convex(mask, [q - [x0, y0] for q in _posed(polys_mm, px_per_mm, ref_xy, angle_deg)], 1)
+    pts = [
+        np.round((q - [x0, y0]) * (1 << _SHIFT)).astype(np.int32)
+        for q in _posed(polys_mm, px_per_mm, ref_xy, angle_deg)
+    ]
+    cv2.fillPoly(mask, pts, 1, lineType=cv2.LINE_8, shift=_SHIFT)
     r = int(math.ceil(margin_px))
     if r > 0:
         return np.asarray(
             cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
         )
     return mask
-

@@ -904,10 +904,16 @@ class Tracker:
         Every detection is scored against it (:meth:`fit`) and the score chooses the target;
         :mod:`trackkit.vision.quality` checks the same score afterwards.
         """
+        off = self.offset
+        return None if off is None else off.shape()
+
+    @functools.cached_property
+    def offset(self) -> SilhouetteOffset | None:
+        """The segmented silhouette at the known scale (None: blob, or no scale); measured once."""
         opt, robot = self.options, self.robot
         if robot is None or opt.target != "robot" or not self.scale:
             return None
-        return silhouette_offset(robot, opt.view, self.scale, open_px=opt.open_px or 3).shape()
+        return silhouette_offset(robot, opt.view, self.scale, open_px=opt.open_px or 3)
 
     # ------------------------------------------------------------------ background model
     def background_model(self, path: str | Path, src, buf: list[tuple[int, np.ndarray]]) -> FrameModel:
@@ -1007,19 +1013,26 @@ class Tracker:
 
     def trim(self, seg: Candidates, lab: int, blob: Blob) -> Candidates | None:
         """A copy of ``seg`` whose region ``lab`` keeps only the pixels inside the silhouette's
-        footprint (grown by a margin) at the pose of ``blob``, nose either way (the one covering
-        more of the region); None when nothing falls outside it (the region is the robot alone).
+        footprint (grown by a margin) at the pose of ``blob``, the nose where the third moment says
+        (or the other way when that covers more of the region); None when nothing falls outside
+        it (the region is the robot alone).
         """
-        assert self.robot is not None and self.scale and self.bl_px
-        off = silhouette_offset(self.robot, self.options.view, self.scale, open_px=self.options.open_px or 3)
+        off = self.offset
+        assert self.robot is not None and self.scale and self.bl_px and off is not None
         bx, by, bw, bh = (int(v) for v in seg.stats[lab, :4])
         win = (seg.x0 + bx, seg.y0 + by, seg.x0 + bx + bw, seg.y0 + by + bh)
         region = seg.labels[by : by + bh, bx : bx + bw] == lab
         n = int(region.sum())
-        margin = 1.5 + 0.02 * self.bl_px  # the blur rim; the pose error shrinks pass by pass
+        margin = (
+            1.0 + 0.02 * self.bl_px
+        )  # the blur rim (fillPoly adds the outline); the pose error shrinks pass by pass
         polys = silhouette_polygons(self.robot, self.options.view)
         best, best_in = np.zeros_like(region), -1
-        for ang in (blob.axis_deg, blob.axis_deg + 180.0):
+        # the nose first where the third moment says (as the silhouette's), the other way only if needed
+        first = blob.axis_deg if blob.skew * off.skew_sign >= 0 else blob.axis_deg + 180.0
+        for ang in (first, first + 180.0):
+            if best_in >= 0.9 * n:
+                break
             a = math.radians(ang)
             ref = (
                 blob.x_px - (off.forward_px * math.cos(a) - off.up_px * math.sin(a)),
@@ -1130,7 +1143,11 @@ class Tracker:
             # every SCAN_EVERY frames (or while other tracklets are alive) for new targets
             self._follow(k, gray, leader)
             self._scan_in -= 1
-            if self._scan_in > 0 and len(alive) == 1:
+            # no rival that fits the silhouette (clutter of the wrong shape is no reason to scan)
+            rivals = [
+                t for t in alive if t is not leader and (self.model is None or t.recent_fit() >= SCORE_MIN)
+            ]
+            if self._scan_in > 0 and not rivals:
                 alive[:] = [t for t in alive if k - t.hits[-1] <= opt.max_gap]
                 det.update_threshold(self.tracks)
                 return
