@@ -175,3 +175,34 @@ def test_tracklet_score_weights_hits_by_their_fit():
     bad.pop()
     assert len(bad.hits) == 19 and bad.fit_sum == pytest.approx(1.9)
     assert principal_moments(bad.blobs[-1].cov) == (120.0, 20.0)
+
+
+def test_associate_takes_the_robot_not_nearer_clutter_of_the_wrong_size():
+    s = 1.5
+    img, cam = _render_clean(ROBOT, "top", s, 0.0, 0.0, 0.0)
+    yy, xx = np.mgrid[: img.shape[0], : img.shape[1]]
+    disc = np.hypot(xx - cam.ox, yy - (cam.oy + 70)) < 14  # a round blob below the robot
+    img[disc] = 50.0
+    img = img.astype(np.uint8)
+    B = np.full(img.shape, 200.0, np.float32)
+    t = Tracker(TrackOptions(view="top", px_per_mm=s, polarity="dark", waterline="none"), ROBOT)
+    t.start(FrameModel(B, (0, 0, img.shape[1], img.shape[0]), None, "none", False, "dark"), 100.0, [img])
+    cands = t.candidates(img)
+    robot_c = max(cands, key=lambda c: c.area_px)
+    blob_c = min(cands, key=lambda c: math.hypot(c.x_px - cam.ox, c.y_px - cam.oy - 70))
+    assert robot_c is not blob_c
+    # a tracklet coming up from below, predicted nearer the clutter than the robot, with an area
+    # between the two (the tracklet's own size does not decide)
+    area = math.sqrt(robot_c.area_px * blob_c.area_px)
+    tr = _Tracklet()
+    for i, y in enumerate((cam.oy + 57.0, cam.oy + 52.0, cam.oy + 47.0)):
+        b = _blob(area, 400.0, 30.0, robot_c.x_px, y)
+        tr.add(i, b, Candidate(b.x_px, y, area, (0, 0, 60, 20), 60.0), 1.0)
+    px, py, *_ = t.gates(tr, 3)
+    assert math.hypot(px - blob_c.x_px, py - blob_c.y_px) < math.hypot(px - robot_c.x_px, py - robot_c.y_px)
+    t.associate(3, img, cands, [tr])
+    assert (
+        tr.hits[-1] == 3
+        and math.hypot(tr.blobs[-1].x_px - robot_c.x_px, tr.blobs[-1].y_px - robot_c.y_px) < 3
+    )
+    assert tr.fits[-1] > 0.8

@@ -1081,7 +1081,11 @@ class Tracker:
                     continue
                 dist = math.hypot(c.x_px - px, c.y_px - py)
                 if dist <= gate and math.hypot(c.x_px - last.x_px, c.y_px - last.y_px) <= step_gate:
-                    pairs.append((dist / gate + abs(math.log(ratio)), ti, ci))
+                    # nearer the prediction, the tracklet's size and (known shape) the robot's size first
+                    cost = dist / gate + abs(math.log(ratio))
+                    if self.model is not None:
+                        cost += abs(math.log(c.area_px / self.model.area_px2))
+                    pairs.append((cost, ti, ci))
         used_t, used_c = set(), set()
         for _, ti, ci in sorted(pairs):
             if ti in used_t or ci in used_c:
