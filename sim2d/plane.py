@@ -32,6 +32,7 @@ import pymunk
 
 from sim2d.fluid import fluid_coefficients
 from sim2d.imu import Mpu6050
+from sim2d.result import TELEMETRY_FIELDS, SimResult
 from sim2d.tether import TetherDrag
 from sim2d.thrusters import ThrustSource, propeller_thrust
 from sim2d.yaw import YawDof, shaft_torques_nm
@@ -167,7 +168,6 @@ def simulate_plane(
     >>> res.track.meta.view, res.metrics["max_turn_rate_deg_s"] > 50
     ('top', True)
     """
-    from sim2d.runner import SimResult
     from trackkit.analysis.swim import top_metrics
 
     if protocol.mount != "free":
@@ -236,8 +236,6 @@ def simulate_plane(
                 imu.update(a_u, 0.0, 0.0, 0.0, h, world.body.angular_velocity)
             k += 1
             t = k * loop_dt
-    from sim2d.runner import TELEMETRY_FIELDS
-
     frame = pd.DataFrame(cols)
     frame.insert(frame.columns.get_loc("turn_rate_deg_s") + 1, "phase", phase_col)
     trial = make_trial(

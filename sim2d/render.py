@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sim2d.runner import SimResult
+from sim2d.result import SimResult
 
 
 def render_run(result: SimResult, path: str | Path, *, fps: float = 100.0, width_px: int = 960) -> Path:

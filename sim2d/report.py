@@ -23,7 +23,7 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     from sim2d.render import plot_runs
     from sim2d.runner import simulate, write_outputs
     from sim2d.sweep import load_run
-    from trackkit.demo import DemoSection
+    from trackkit.report.section import DemoSection
     from trackkit.report.tables import markdown_table, text_table
 
     out = Path(out_dir) / "sim"

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 from typing import Protocol as TypingProtocol
@@ -43,6 +42,7 @@ import pandas as pd
 
 from sim2d.hull import extent_table
 from sim2d.imu import Mpu6050
+from sim2d.result import TELEMETRY_FIELDS, SimResult
 from sim2d.thrusters import ThrustSource, propeller_thrust
 from sim2d.world import World
 from sim2d.yaw import YawHook
@@ -54,11 +54,6 @@ from trackkit.geometry import hull_outline_mm
 from trackkit.procs import check_signals, deferring_signals
 from trackkit.ranges import check_run_cost
 from trackkit.trial import Trial, make_trial
-
-TELEMETRY_FIELDS = (
-    "t_ms", "ax", "ay", "az", "gx", "gy", "gz", "pwm_top", "pwm_bot", "pwm_rud",
-    "phase", "pitch_est", "pitch_ref", "u",
-)  # fmt: skip
 
 
 class ControllerOutput(TypingProtocol):
@@ -93,40 +88,6 @@ def default_controller(robot: Robot) -> ControllerLike:
     from trackkit.control import Firmware
 
     return Firmware(robot)
-
-
-@dataclass
-class SimResult:
-    """Everything one simulated run produced.
-
-    Attributes
-    ----------
-    track : Trial
-        Side view (``source="sim"``): ``t_s, x_mm, z_mm, pitch_deg, vx_m_s, vz_m_s,
-        speed_m_s, speed_bl_s, pitch_rate_deg_s, phase, com_x_mm, com_z_mm,
-        submerged_frac, thrust_top_gf, thrust_bot_gf, duty_top_pct, duty_bot_pct``.
-    telemetry : DataFrame
-        The 14-field log (:data:`TELEMETRY_FIELDS`), raw counts.
-    metrics : dict
-        ``side_metrics`` of the track (with ``definitions``).
-    events : dict
-        First time (s) of each event (``surface_exit_s``, ...), ``phases``
-        (``[[name, start_s], ...]``), ``phase_ends`` (``[[name, event, t_s], ...]``
-        for phases ended by their event), ``timeouts`` (phases that timed out) and
-        ``end_s``.
-    truth : dict
-        Simulator-only figures (see :func:`truth_figures`).
-    """
-
-    track: Trial
-    telemetry: pd.DataFrame
-    metrics: dict[str, Any]
-    events: dict[str, Any]
-    truth: dict[str, Any]
-    protocol: Protocol
-    robot: Robot
-    seed: int = 0
-    settings: dict[str, Any] = field(default_factory=dict)
 
 
 def _phase_end_time(ph: Phase) -> float | None:

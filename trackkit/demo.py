@@ -7,46 +7,22 @@ returns the sections.
 
 from __future__ import annotations
 
-import importlib
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
+from sim2d import report as sim_report
 from trackkit.atomic import write_json, write_text
 from trackkit.config import bundled_protocols, load_robot
 from trackkit.errors import InputError
+from trackkit.report import compare as compare_report
+from trackkit.report import dyno as dyno_report
+from trackkit.report import telemetry as telemetry_report
+from trackkit.report import track as track_report
+from trackkit.report.html import write_index
+from trackkit.report.section import DemoSection
 from trackkit.report.tables import markdown_table, text_table
 from trackkit.summary import protocol_summary, robot_summary
-
-
-@dataclass
-class DemoSection:
-    """One part of the demo report.
-
-    Attributes
-    ----------
-    title : str
-        Section heading.
-    markdown : str
-        Body of the section (tables, figure links).
-    console : str
-        What to print on the terminal.
-    summary : dict
-        Machine-readable results for ``summary.json``.
-    files : list of Path
-        Files the section wrote (figures, tables).
-    error : str or None
-        Set by :func:`run_demo` when the section failed.
-    """
-
-    title: str
-    markdown: str
-    console: str = ""
-    summary: dict[str, Any] = field(default_factory=dict)
-    files: list[Path] = field(default_factory=list)
-    error: str | None = None
 
 
 def config_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool = True) -> DemoSection:
@@ -74,12 +50,14 @@ SYNTHETIC_NOTICE = (
 )
 
 #: The demo's steps, in order. Each takes the output folder and keyword options.
-SECTIONS: list[Callable[..., DemoSection]] = [config_section]
-SECTIONS.append(importlib.import_module("trackkit.report.telemetry").demo_section)
-SECTIONS.append(importlib.import_module("trackkit.report.dyno").demo_section)
-SECTIONS.append(importlib.import_module("sim2d.report").demo_section)
-SECTIONS.append(importlib.import_module("trackkit.report.compare").demo_section)
-SECTIONS.append(importlib.import_module("trackkit.report.track").demo_section)
+SECTIONS: list[Callable[..., DemoSection]] = [
+    config_section,
+    telemetry_report.demo_section,
+    dyno_report.demo_section,
+    sim_report.demo_section,
+    compare_report.demo_section,
+    track_report.demo_section,
+]
 
 
 def run_demo(
@@ -149,7 +127,5 @@ def run_demo(
             "failed": failed,
         },
     )
-    from trackkit.report.html import write_index
-
     write_index(out, sections, timings_s=timings, failed=failed, notice=SYNTHETIC_NOTICE)
     return sections

@@ -212,8 +212,8 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     from trackkit.analysis.compare import compare
     from trackkit.bundled import bundled_path
     from trackkit.config import load_protocol, load_robot
-    from trackkit.demo import DemoSection
     from trackkit.fitting import DEFAULT_PARAMS, fit_trials, param_key, write_fit
+    from trackkit.report.section import DemoSection
 
     data_dir = bundled_path("datasets", "measured_leap")
     out = Path(out_dir) / "compare_fit"

@@ -335,8 +335,8 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     """The demo's dynamometer part: the bundled session's report and the model figures."""
     from trackkit.bundled import bundled_path
     from trackkit.config import load_robot
-    from trackkit.demo import DemoSection
     from trackkit.dyno import analyse_session
+    from trackkit.report.section import DemoSection
     from trackkit.report.tables import text_table
 
     start = time.perf_counter()

@@ -283,8 +283,8 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     from trackkit.analysis.step import step_metrics
     from trackkit.analysis.taps import tap_metrics
     from trackkit.config import load_protocol, load_robot
-    from trackkit.demo import DemoSection
     from trackkit.io.telemetry import read_telemetry
+    from trackkit.report.section import DemoSection
 
     robot = load_robot(robot_path)
     out = Path(out_dir) / "telemetry"

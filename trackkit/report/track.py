@@ -222,7 +222,7 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     import json
 
     from trackkit.config import load_robot
-    from trackkit.demo import DemoSection
+    from trackkit.report.section import DemoSection
     from trackkit.vision.track import TrackOptions, track_video
 
     robot = load_robot(robot_path)
