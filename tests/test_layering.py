@@ -173,7 +173,8 @@ def layer_of(module: str) -> int:
 
 def test_the_parser_sees_the_package() -> None:
     """A sanity check of the reader itself: it finds modules and the imports known to exist."""
-    assert {"trackkit.config", "trackkit.cli.common", "sim2d.runner", "trackkit.report.section"} <= set(MODULES)
+    known = {"trackkit.config", "trackkit.cli.common", "sim2d.runner", "trackkit.report.section"}
+    assert known <= set(MODULES)
     pairs = {(i.importer, i.target) for i in IMPORTS}
     assert ("sim2d.runner", "sim2d.world") in pairs  # top-level
     assert ("trackkit.demo", "trackkit.report.section") in pairs  # `from trackkit.report.section import`
@@ -188,7 +189,8 @@ def test_every_module_has_a_layer() -> None:
 
 def test_no_upward_imports() -> None:
     upward = [
-        f"{i.where}: {i.importer} (layer {layer_of(i.importer)}) imports {i.target} (layer {layer_of(i.target)})"
+        f"{i.where}: {i.importer} (layer {layer_of(i.importer)}) imports {i.target} "
+        f"(layer {layer_of(i.target)})"
         for i in IMPORTS
         if layer_of(i.target) > layer_of(i.importer) and (i.importer, i.target) not in ALLOWED_UPWARD
     ]
