@@ -85,14 +85,9 @@ def bseries(
     figures (one propeller) or the torque-match and thrust-vs-diameter figures
     (sweep).
     """
-    import numpy as np
-
     from trackkit.config import Propeller, load_robot
-    from trackkit.motor import advance_curves, bollard, choose_motor, with_electrics
-    from trackkit.motor import sweep as electric_sweep
-    from trackkit.propeller import geometry_warning, open_water, reynolds_warning
-    from trackkit.report import propeller as figures
-    from trackkit.report.tables import text_table
+    from trackkit.motor import choose_motor
+    from trackkit.report.bseries import bollard_report, sweep_report
 
     if not (math.isfinite(rho_kg_m3) and rho_kg_m3 > 0):
         raise InputError(f"--rho: expected a positive density in kg/m³, found {rho_kg_m3}")
@@ -101,109 +96,38 @@ def bseries(
     volts = float(motor_cfg.voltage_v if voltage_v is None else voltage_v)
     if not (math.isfinite(volts) and volts > 0):
         raise InputError(f"--voltage-v: expected a positive voltage in V, found {volts}")
-    line = motor.torque_line(volts)
-    described = (
-        f"{motor_name} motor at {volts:g} V ({line.stall_torque_mNm:.3g} mN·m stall / "
-        f"{line.no_load_rpm:.0f} rpm no-load)"
-    )
     if sweep is not None:
-        diameters = np.array(parse_range(sweep))
-        zs = (blades,) if blades is not None else (2, 3)
-        rows = electric_sweep(
-            diameters,
+        report = sweep_report(
+            parse_range(sweep),
             motor=motor,
             voltage_v=volts,
-            blades=zs,
+            blades=(blades,) if blades is not None else (2, 3),
             pitch_ratio=pitch_ratio,
             area_ratio=area_ratio,
+            motor_name=motor_name,
             rho_kg_m3=rho_kg_m3,
             reynolds_correction=reynolds_correction,
+            out_dir=out,
         )
-        low = min(r["reynolds"] for r in rows)
-        warning = reynolds_warning(low)
-        if warning:
-            typer.echo(f"warning: {warning} (lowest in the sweep)", err=True)
-        for z in zs:
-            geometry = geometry_warning(z, pitch_ratio, area_ratio)
-            if geometry:
-                typer.echo(f"warning: {geometry}", err=True)
-        files = []
-        if out is not None:
-            files = figures.model_figures(
-                out,
-                motor=line,
-                diameters_mm=diameters,
-                blades=zs,
-                pitch_ratio=pitch_ratio,
-                area_ratio=area_ratio,
-                rho_kg_m3=rho_kg_m3,
-            )
-            files.append(
-                figures.electrics_figure(
-                    out / "bseries_electrics_vs_diameter.png",
-                    rows,
-                    title=f"Model current and gf/W, {described}",
-                )
-            )
-        if json:
-            print_json({"rows": rows})
-        else:
-            table = []
-            for d in diameters:
-                row: dict[str, object] = {"diameter_mm": float(d)}
-                for r in rows:
-                    if r["diameter_mm"] == float(d):
-                        row[f"Z{r['blades']}_thrust_gf"] = round(r["thrust_gf"], 1)
-                        row[f"Z{r['blades']}_rpm"] = round(r["rpm"])
-                        row[f"Z{r['blades']}_current_a"] = round(r["current_a"], 2)
-                        row[f"Z{r['blades']}_gf_per_w"] = round(r["thrust_gf_per_w"], 2)
-                table.append(row)
-            typer.echo(
-                f"Torque-matched bollard thrust, P/D {pitch_ratio:g}, AE/A0 {area_ratio:g}, {described}"
-            )
-            typer.echo(text_table(table))
-            for path in files:
-                typer.echo(f"wrote {path}")
-        return
-    if blades is None or diameter_mm is None:
+    elif blades is None or diameter_mm is None:
         raise InputError(
             "bseries: expected --blades and --diameter-mm (or --sweep START:STOP:STEP), found neither"
         )
-    prop = Propeller(blades, diameter_mm, pitch_ratio, area_ratio)
-    op = bollard(prop, motor, volts, rho_kg_m3=rho_kg_m3, reynolds_correction=reynolds_correction)
-    for warning in op.warnings:
+    else:
+        report = bollard_report(
+            Propeller(blades, diameter_mm, pitch_ratio, area_ratio),
+            motor,
+            volts,
+            motor_name=motor_name,
+            rho_kg_m3=rho_kg_m3,
+            reynolds_correction=reynolds_correction,
+            out_dir=out,
+        )
+    for warning in report.warnings:
         typer.echo(f"warning: {warning}", err=True)
-    files = []
-    if out is not None:
-        name = f"B{blades}-{round(area_ratio * 100)}, P/D {pitch_ratio:g}, D = {diameter_mm:g} mm"
-        files.append(
-            figures.open_water_figure(
-                out / "bseries_open_water.png",
-                open_water(
-                    np.linspace(0.0, 1.2 * pitch_ratio + 0.2, 200),
-                    blades=blades,
-                    pitch_ratio=pitch_ratio,
-                    area_ratio=area_ratio,
-                ),
-                title=f"Open water, {name}",
-            )
-        )
-        va = np.linspace(0.0, 2.0, 101)
-        curves = advance_curves(prop, motor, volts, va, rho_kg_m3=rho_kg_m3)
-        files.append(
-            figures.advance_figure(
-                out / "bseries_thrust_vs_advance.png",
-                va,
-                {label: c["thrust_gf"] for label, c in curves.items()},
-                title=f"Torque-matched thrust, {name}, {motor_name} motor, duty × {volts:g} V",
-            )
-        )
-    result = with_electrics(op.point.to_dict(), motor, volts)
     if json:
-        print_json(result)
+        print_json(report.document)
         return
-    typer.echo(f"B{blades}-{round(area_ratio * 100)} P/D {pitch_ratio:g}, D = {diameter_mm:g} mm")
-    typer.echo(f"at J = 0 on the {described}")
-    typer.echo(text_table([{"quantity": k, "value": v} for k, v in result.items()]))
-    for path in files:
+    typer.echo(report.text)
+    for path in report.files:
         typer.echo(f"wrote {path}")
