@@ -24,7 +24,7 @@ PROTOCOL_HEADS = ("phase", "initial", "protocol")
 
 
 def split_overrides(values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Split ``--set`` overrides into (robot, protocol) dicts.
+    """Split dotted overrides (``sets``) into (robot, protocol) dicts.
 
     Examples
     --------
@@ -37,7 +37,7 @@ def split_overrides(values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, A
         head, _, rest = key.partition(".")
         if head == "protocol":
             if not rest:
-                raise InputError(f"--set: expected protocol.FIELD=VALUE, found {key!r}")
+                raise InputError(f"expected protocol.FIELD=VALUE, found {key!r}", param="sets")
             protocol[rest] = value
         elif head in PROTOCOL_HEADS:
             protocol[key] = value
@@ -51,7 +51,9 @@ def case_overrides(protocol: Protocol, case: str) -> dict[str, Any]:
     found = next((c for c in protocol.cases if c.name == case), None)
     if found is None:
         raise InputError(
-            f"{protocol.source}: --case: expected one of {[c.name for c in protocol.cases]}, found {case!r}"
+            f"expected one of {[c.name for c in protocol.cases]}, found {case!r}",
+            param="case",
+            where=protocol.source,
         )
     out = {}
     for key, value in found.set.items():
@@ -94,16 +96,16 @@ def parse_sweep(spec: str) -> tuple[str, list[float]]:
     key, sep, rng = spec.partition("=")
     parts = rng.split(":")
     if not sep or not key.strip() or len(parts) != 3:
-        raise InputError(f"--sweep: expected KEY=START:STOP:STEP, found {spec!r}")
+        raise InputError(f"expected KEY=START:STOP:STEP, found {spec!r}", param="sweep")
     try:
         start, stop, step = (float(p) for p in parts)
     except ValueError:
-        raise InputError(f"--sweep: expected numbers in START:STOP:STEP, found {rng!r}") from None
+        raise InputError(f"expected numbers in START:STOP:STEP, found {rng!r}", param="sweep") from None
     if not (step > 0 and stop >= start and math.isfinite(start) and math.isfinite(stop)):
-        raise InputError(f"--sweep: expected STEP > 0 and STOP >= START, found {rng!r}")
+        raise InputError(f"expected STEP > 0 and STOP >= START, found {rng!r}", param="sweep")
     n = int(math.floor((stop - start) / step + 0.5)) + 1
     if n > 100000:
-        raise InputError(f"--sweep: expected at most 100000 values, found {n}")
+        raise InputError(f"expected at most 100000 values, found {n}", param="sweep")
     return key.strip(), [round(start + i * step, 12) for i in range(n)]
 
 

@@ -165,9 +165,10 @@ def test_missing_event_is_a_clear_error():
         ),
         view="side",
     )
-    with pytest.raises(InputError, match="surface_up_crossing.*--align"):
+    # the library names its parameter (event); the command line names its option (--align, below)
+    with pytest.raises(InputError, match="event: expected the alignment event 'surface_up_crossing'"):
         compare(leap_track(0.0), flat, event="surface_up_crossing")
-    with pytest.raises(InputError, match="--align: expected one of"):
+    with pytest.raises(InputError, match="^event: expected one of"):
         compare(leap_track(0.0), flat, event="apex")
 
 
@@ -241,7 +242,7 @@ def test_compare_command_json_and_figures(tmp_path):
     [
         ("missing", "found nothing there"),
         ("align", "--align: expected one of"),
-        ("noevent", "expected the alignment event"),
+        ("noevent", "--align: expected the alignment event"),
     ],
 )
 def test_compare_command_bad_input(tmp_path, case, message):

@@ -156,7 +156,7 @@ def test_a_response_still_ringing_has_no_recovery_time():
     assert m["recovery_s"] == [None, None]
     # with a hold shorter than one passage through the band, a (meaningless) time comes back
     assert all(r is not None for r in tap_metrics(tr, hold_s=0.0)["recovery_s"])
-    with pytest.raises(InputError, match="--hold"):
+    with pytest.raises(InputError, match="^hold_s: expected a hold time >= 0 s"):
         tap_metrics(tr, hold_s=-1.0)
 
 

@@ -6,11 +6,16 @@ of the file, inside a function, under ``TYPE_CHECKING`` or through an
 ``importlib.import_module("...")`` string alike. No two modules import each
 other, directly or round a longer circle. The graph is read from the source
 (``ast``), nothing is imported.
+
+Library errors speak in the library's terms: no ``InputError`` message outside
+``trackkit/cli`` names a command-line option (``--fps``); the error names the
+parameter (``param="fps"``) and the command line shows its option instead.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -250,3 +255,42 @@ def test_no_import_cycles(with_type_checking: bool) -> None:
             continue
         edges.setdefault(i.importer, set()).add(i.target)
     assert _cycles(edges) == []
+
+
+#: Library modules whose errors still name command-line options: the tracker's, which
+#: its owners are reworking this session. Each must still have one (the list only shrinks).
+FLAG_WORDING_PENDING = {
+    "trackkit/vision/calibrate.py",
+    "trackkit/vision/sequence.py",
+    "trackkit/vision/source.py",
+    "trackkit/vision/track.py",
+}
+_FLAG = re.compile(r"(?<![\w-])--[a-z][a-z-]*")
+
+
+def _flag_messages() -> dict[str, list[str]]:
+    """Library ``InputError(...)`` calls whose message text names a ``--option``, by file."""
+    found: dict[str, list[str]] = {}
+    for module, path in MODULES.items():
+        if layer_of(module) == len(LAYERS) - 1:  # the command line itself
+            continue
+        rel = str(path.relative_to(REPO))
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if not (isinstance(node, ast.Call) and ast.unparse(node.func).endswith("InputError")):
+                continue
+            texts = [n.value for n in ast.walk(node) if isinstance(n, ast.Constant)]
+            if any(isinstance(t, str) and _FLAG.search(t) for t in texts):
+                found.setdefault(rel, []).append(f"{rel}:{node.lineno}")
+    return found
+
+
+def test_the_flag_finder_sees_a_flag() -> None:
+    assert _FLAG.search("expected --fps for an image sequence")
+    assert not _FLAG.search("expected a frame rate, found -1 (x--y)") and not _FLAG.search("a -- b")
+
+
+def test_library_errors_name_parameters_not_options() -> None:
+    found = _flag_messages()
+    wrong = [site for rel, sites in found.items() if rel not in FLAG_WORDING_PENDING for site in sites]
+    assert not wrong, "library errors naming command-line options (use param=...):\n" + "\n".join(wrong)
+    assert sorted(set(FLAG_WORDING_PENDING) - set(found)) == [], "drop these from FLAG_WORDING_PENDING"

@@ -660,18 +660,21 @@ def _run_dask(jobs: list[Job], dirs: list[str], scheduler: Any) -> Iterator[dict
         from distributed import Client, as_completed
     except ImportError:
         raise InputError(
-            "--scheduler: expected dask.distributed to be installed, found it missing "
-            "(pip install 'trackkit[distributed]')"
+            "expected dask.distributed to be installed, found it missing "
+            "(pip install 'trackkit[distributed]')",
+            param="scheduler",
         ) from None
     own = isinstance(scheduler, str)
     if own:
         if not re.match(r"^(tcp|tls|inproc|ucx)://[^:/]+(:\d+)?", scheduler):
-            raise InputError(f"--scheduler: expected an address like tcp://HOST:PORT, found {scheduler!r}")
+            raise InputError(
+                f"expected an address like tcp://HOST:PORT, found {scheduler!r}", param="scheduler"
+            )
         try:
             client = Client(scheduler, timeout="10s")
         except OSError as exc:
             raise InputError(
-                f"--scheduler: expected a reachable Dask scheduler at {scheduler}, found {exc}"
+                f"expected a reachable Dask scheduler at {scheduler}, found {exc}", param="scheduler"
             ) from None
     else:
         client = scheduler

@@ -518,7 +518,7 @@ def load_robot(path: str | Path | None = None, *, overrides: dict[str, Any] | No
     path = Path(path) if path is not None else DEFAULT_ROBOT
     data = read_toml(path)
     for key, value in (overrides or {}).items():
-        set_dotted(data, key, value, origin=f"{path}: --set")
+        set_dotted(data, key, value, origin=str(path))
     data.setdefault("source", str(path))
     return build(Robot, data, origin=str(path))
 
@@ -743,7 +743,7 @@ def load_protocol(name_or_path: str | Path, *, overrides: dict[str, Any] | None 
     path = protocol_path(name_or_path)
     data = copy.deepcopy(read_toml(path))
     for key, value in (overrides or {}).items():
-        set_dotted(data, key, value, origin=f"{path}: --set")
+        set_dotted(data, key, value, origin=str(path))
     data.setdefault("source", str(path))
     return build(Protocol, data, origin=str(path))
 

@@ -7,16 +7,27 @@ that line on stderr and exit status 2, with no traceback.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
+from typing import Any
 
 
 class InputError(ValueError):
     """Bad input from the user: a file, a field, an option value.
 
+    The message speaks in the library's terms: a parameter by the name a Python
+    caller gives it. The command line shows the option that set it instead
+    (``--fps`` for ``fps``; :func:`trackkit.cli.common.cli_message`).
+
     Parameters
     ----------
     message : str
-        One line: what was expected, what was found, where.
+        One line: what was expected, what was found.
+    param : str, optional
+        The parameter the bad value came from (``"fps"``, ``"overrides"``): it
+        leads the message, after ``where``.
+    where : str, optional
+        Where the value was read (a file, a trial's origin): first in the message.
 
     Examples
     --------
@@ -24,10 +35,32 @@ class InputError(ValueError):
     Traceback (most recent call last):
     ...
     trackkit.errors.InputError: robot.toml: field 'motor.stall_torque_mNm': expected a number, found 'x'
+    >>> exc = InputError("expected a positive frame rate, found -1", param="fps", where="clip.mp4")
+    >>> str(exc), exc.param
+    ('clip.mp4: fps: expected a positive frame rate, found -1', 'fps')
     """
 
-    def __init__(self, message: str):
-        super().__init__(" ".join(str(message).split()))
+    def __init__(self, message: str, *, param: str | None = None, where: str | None = None):
+        self.detail = " ".join(str(message).split())
+        self.param = param
+        self.where = where
+        super().__init__(": ".join(part for part in (where, param, self.detail) if part))
+
+    def naming(self, param: str) -> str:
+        """The message with ``param`` (e.g. a command-line option) in place of :attr:`param`.
+
+        Examples
+        --------
+        >>> InputError("expected one of ['start', 'auto'], found 'x'", param="event").naming("--align")
+        "--align: expected one of ['start', 'auto'], found 'x'"
+        """
+        if self.param is None:
+            return str(self)
+        return ": ".join(part for part in (self.where, param, self.detail) if part)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle with ``param`` and ``where`` (errors cross process pools)."""
+        return (functools.partial(type(self), param=self.param, where=self.where), (self.detail,))
 
 
 def where(path: str | Path | None, detail: str | None = None) -> str:

@@ -336,12 +336,12 @@ def fit_trials(
     from trackkit.schema import read_toml, set_dotted
 
     if start not in ("grid", "robot"):
-        raise InputError(f"--start: expected grid or robot, found {start!r}")
+        raise InputError(f"expected grid or robot, found {start!r}", param="start")
     names = [n.strip() for n in params if n.strip()]
     if not names:
-        raise InputError("--params: expected at least one parameter name, found none")
+        raise InputError("expected at least one parameter name, found none", param="params")
     if len(set(names)) != len(names):
-        raise InputError(f"--params: expected distinct names, found {names}")
+        raise InputError(f"expected distinct names, found {names}", param="params")
     keys = [param_key(n) for n in names]
     overrides = dict(overrides or {})
     base_robot = load_robot(robot_path, overrides=overrides)
@@ -350,9 +350,11 @@ def fit_trials(
         try:
             value = _get(base_robot, key)
         except (AttributeError, KeyError, TypeError):
-            raise InputError(f"--params: expected a robot config field, found no {key!r} ({name})") from None
+            raise InputError(
+                f"expected a robot config field, found no {key!r} ({name})", param="params"
+            ) from None
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InputError(f"--params: expected a numeric field, found {key!r} = {value!r}")
+            raise InputError(f"expected a numeric field, found {key!r} = {value!r}", param="params")
         initial.append(float(value))
     x0 = np.array(initial)
     simulate = simulate or sim2d_side
@@ -368,8 +370,9 @@ def fit_trials(
             proto = side.protocol
             if not proto:
                 raise InputError(
-                    f"{side.label}: expected the trial metadata to name its protocol, found none "
-                    "(give --protocol)"
+                    "expected the trial metadata to name its protocol, found none",
+                    param="protocol",
+                    where=side.label,
                 )
         if not hasattr(proto, "phases"):
             proto = load_protocol(proto)
@@ -461,7 +464,7 @@ def fit_trials(
 
     data = read_toml(Path(robot_path) if robot_path else DEFAULT_ROBOT)
     for key, value in {**overrides, **dict(zip(keys, (float(v) for v in x), strict=True))}.items():
-        set_dotted(data, key, value, origin="fit")
+        set_dotted(data, key, value, origin="fit", param=None)
     data.pop("source", None)
     sims_after = run_all(x)
     alignments = [

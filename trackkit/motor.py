@@ -337,7 +337,7 @@ def choose_motor(motor_config: Any, which: str) -> DCMotor:
         return DCMotor.nominal(motor_config)
     if which == "fitted":
         return DCMotor.from_config(motor_config)
-    raise InputError(f"--motor: expected 'nominal' or 'fitted', found {which!r}")
+    raise InputError(f"expected 'nominal' or 'fitted', found {which!r}", param="which")
 
 
 def operating_points(

@@ -206,10 +206,13 @@ def _convert(tp: Any, value: Any, origin: str, name: str, root: str = "") -> Any
     raise TypeError(f"schema: unsupported annotation {tp!r} for {name}")
 
 
-def set_dotted(data: dict[str, Any], key: str, value: Any, *, origin: str = "--set") -> None:
+def set_dotted(
+    data: dict[str, Any], key: str, value: Any, *, origin: str | None = None, param: str | None = "overrides"
+) -> None:
     """Set ``data["a"]["b"] = value`` for ``key = "a.b"`` in parsed TOML, in place.
 
     Intermediate tables must exist, so a typo is an error rather than a new key.
+    Errors name the file (``origin``) and the parameter the key came from (``param``).
 
     Examples
     --------
@@ -222,27 +225,31 @@ def set_dotted(data: dict[str, Any], key: str, value: Any, *, origin: str = "--s
     node: Any = data
     for i, part in enumerate(parts[:-1]):
         if isinstance(node, list):
-            node = _list_item(node, part, key, origin)
+            node = _list_item(node, part, key, origin, param)
             continue
         if not isinstance(node, dict) or part not in node:
             raise InputError(
-                f"{origin}: expected a key path into the config, found no table "
-                f"{'.'.join(parts[: i + 1])!r} for {key!r}"
+                f"expected a key path into the config, found no table "
+                f"{'.'.join(parts[: i + 1])!r} for {key!r}",
+                param=param,
+                where=origin,
             )
         node = node[part]
     if isinstance(node, list):
-        raise InputError(f"{origin}: expected a field name after {parts[-2]!r}, found a list")
+        raise InputError(
+            f"expected a field name after {parts[-2]!r}, found a list", param=param, where=origin
+        )
     node[parts[-1]] = value
 
 
-def _list_item(items: list[Any], part: str, key: str, origin: str) -> Any:
+def _list_item(items: list[Any], part: str, key: str, origin: str | None, param: str | None) -> Any:
     for item in items:
         if isinstance(item, dict) and item.get("name") == part:
             return item
     if part.isdigit() and int(part) < len(items):
         return items[int(part)]
     names = [item.get("name") for item in items if isinstance(item, dict)]
-    raise InputError(f"{origin}: expected one of {names} in {key!r}, found {part!r}")
+    raise InputError(f"expected one of {names} in {key!r}, found {part!r}", param=param, where=origin)
 
 
 def parse_value(text: str) -> Any:

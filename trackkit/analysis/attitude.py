@@ -122,7 +122,7 @@ def parse_axes(text: str) -> np.ndarray:
     >>> parse_axes("y,x,z")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    trackkit.errors.InputError: --axes 'y,x,z': expected a right-handed ... found a left-handed one ...
+    trackkit.errors.InputError: axes: expected a right-handed ... found 'y,x,z', a left-handed one ...
     """
     parts = [p.strip().lower() for p in str(text).split(",")]
     m = np.zeros((3, 3))
@@ -140,13 +140,15 @@ def parse_axes(text: str) -> np.ndarray:
                     [("" if parts[0].startswith("-") else "-") + parts[0].lstrip("+-"), *parts[1:]]
                 )
                 raise InputError(
-                    f"--axes {text!r}: expected a right-handed sensor->body map (det +1), "
-                    f"found a left-handed one (det -1); negate one axis, e.g. {fix!r}"
+                    f"expected a right-handed sensor->body map (det +1), found {text!r}, a left-handed "
+                    f"one (det -1); negate one axis, e.g. {fix!r}",
+                    param="axes",
                 )
             return m
     raise InputError(
-        f"--axes {text!r}: expected three different signed sensor axes for body x, y, z "
-        "(e.g. 'y,z,x' or '-y,x,z'), or 'auto'"
+        "expected three different signed sensor axes for body x, y, z (e.g. 'y,z,x' or '-y,x,z'), "
+        f"or 'auto', found {text!r}",
+        param="axes",
     )
 
 
@@ -477,8 +479,9 @@ def attitude(
         ref, info = reference_angle(rec, trace["pitch_rate_deg_s"].to_numpy())
         if ref is None:
             raise InputError(
-                f"{rec.origin}: expected a reference (qw,qx,qy,qz or ref_deg in the column map) for "
-                "--reference, found none"
+                "expected a reference (qw,qx,qy,qz or ref_deg in the column map), found none",
+                param="reference",
+                where=rec.origin,
             )
         trace["ref_pitch_deg"] = ref
         rmse, used = rmse_after_offset(tr.pitch_est_deg, ref, rec.t_s, skip_s)

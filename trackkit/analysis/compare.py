@@ -219,8 +219,10 @@ def _sync_telemetry(side: Side) -> None:
     tr, tel = side.track, side.telemetry
     if "pitch_deg" not in tr.data.columns or "pitch_est_deg" not in tel.data.columns:
         raise InputError(
-            f"{side.label}: expected pitch_deg in the track and pitch_est_deg in the log to sync their "
-            "clocks, found them missing (give files that share a clock with --no-sync)"
+            "expected pitch_deg in the track and pitch_est_deg in the log to sync their clocks, found "
+            "them missing (turn the sync off for files that share a clock)",
+            param="sync",
+            where=side.label,
         )
     k = _samples_before_gyro_saturation(tel)
     if k < 4:
@@ -234,9 +236,11 @@ def _sync_telemetry(side: Side) -> None:
     limit = max(SYNC_RMS_FLOOR_DEG, SYNC_RMS_FRACTION * float(np.std(pitch[both]))) if both.any() else 0.0
     if corr < MIN_SYNC_CORRELATION or not rms <= limit:
         raise InputError(
-            f"{side.label}: expected the tracked pitch and the logged estimate to match at some clock "
-            f"offset, found a best correlation of {corr:.2f} and an RMS difference of {rms:.1f} deg there "
-            f"(at most {limit:.1f} accepted): are they the same trial? (--no-sync if they share a clock)"
+            "expected the tracked pitch and the logged estimate to match at some clock offset, found a "
+            f"best correlation of {corr:.2f} and an RMS difference of {rms:.1f} deg there (at most "
+            f"{limit:.1f} accepted): are they the same trial? (turn the sync off if they share a clock)",
+            param="sync",
+            where=side.label,
         )
     side.telemetry = _shift(tel, offset)
     side.clock_sync = {
@@ -572,7 +576,7 @@ def align(a: Side, b: Side, *, event: str = "auto", protocol: Any = None) -> dic
         If the event cannot be found on both sides.
     """
     if event not in EVENTS:
-        raise InputError(f"--align: expected one of {list(EVENTS)}, found {event!r}")
+        raise InputError(f"expected one of {list(EVENTS)}, found {event!r}", param="event")
     chosen_from = "option"
     if event == "auto":
         if protocol is None:
@@ -602,9 +606,11 @@ def align(a: Side, b: Side, *, event: str = "auto", protocol: Any = None) -> dic
                 "chosen_from": chosen_from,
             }
     raise InputError(
-        f"{a.label} vs {b.label}: expected the alignment event {event!r} on both sides, found it on "
+        f"expected the alignment event {event!r} on both sides, found it on "
         f"{'neither' if all(d(a) is None for _, d in DETECTORS[event]) else 'one only'} "
-        "(choose another with --align, e.g. --align start)"
+        "(choose another, e.g. start)",
+        param="event",
+        where=f"{a.label} vs {b.label}",
     )
 
 

@@ -170,7 +170,7 @@ def sine_metrics(
         try:
             freq_hz, source = fit_sine_4p(t[insine], ref[insine]).freq_hz, "fitted"
         except InputError as exc:
-            raise InputError(f"{trial.origin}: {exc} (in the SINE phase; give --freq)") from None
+            raise InputError(f"{exc} (in the SINE phase)", param="freq_hz", where=trial.origin) from None
     if not freq_hz > 0:
         raise InputError(f"{trial.origin}: expected a positive sine frequency, found {freq_hz}")
     win = sine_window(trial, freq_hz)

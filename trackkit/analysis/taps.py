@@ -283,9 +283,9 @@ def tap_metrics(
         (with a baseline), ``warnings`` (taps not at rest before), ``definitions``.
     """
     if band_deg <= 0:
-        raise InputError(f"--band: expected a positive band in degrees, found {band_deg}")
+        raise InputError(f"expected a positive band in degrees, found {band_deg}", param="band_deg")
     if hold_s < 0:
-        raise InputError(f"--hold: expected a hold time >= 0 s, found {hold_s}")
+        raise InputError(f"expected a hold time >= 0 s, found {hold_s}", param="hold_s")
     det = detect_taps(trial, min_jump_deg_s=min_jump_deg_s)
     if not det["tap_times_s"]:
         raise InputError(

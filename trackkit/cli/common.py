@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import glob
+import inspect
 import os
 import signal
 import sys
@@ -68,6 +69,70 @@ def fail(message: str) -> typer.Exit:
     return typer.Exit(code=2)
 
 
+#: Library parameters that the commands' options spell differently (parameter -> option).
+PARAM_OPTIONS: dict[str, str] = {
+    "band_deg": "--band",
+    "event": "--align",
+    "freq_hz": "--freq",
+    "hold_s": "--hold",
+    "mapping": "--map",
+    "overrides": "--set",
+    "sets": "--set",
+    "sync": "--no-sync",
+    "which": "--motor",
+}
+
+
+def cli_message(exc: InputError, flags: dict[str, list[str]]) -> str:
+    """The error line for the terminal: the option that set the bad value, in place of the parameter.
+
+    The library names the parameter (:attr:`InputError.param`, e.g. ``event``); the
+    command names its option for it (``--align``): the one :data:`PARAM_OPTIONS`
+    gives, or the option of the same Python name. ``flags`` maps the command's
+    parameters to their options (:func:`option_flags`). A parameter the command
+    has no option for keeps its library name.
+
+    Examples
+    --------
+    >>> exc = InputError("expected one of ['auto', 'start'], found 'x'", param="event")
+    >>> cli_message(exc, {"align": ["--align"]})
+    "--align: expected one of ['auto', 'start'], found 'x'"
+    >>> cli_message(exc, {"out": ["--out"]})
+    "event: expected one of ['auto', 'start'], found 'x'"
+    """
+    if exc.param is None:
+        return str(exc)
+    alias = PARAM_OPTIONS.get(exc.param)
+    if any(alias in options for options in flags.values()):
+        return exc.naming(str(alias))
+    if exc.param in flags:
+        return exc.naming(flags[exc.param][0])
+    return str(exc)
+
+
+def option_flags(func: Callable[..., Any]) -> dict[str, list[str]]:
+    """A command's parameters and their long options, from its Typer annotations.
+
+    Examples
+    --------
+    >>> def cmd(align: Annotated[str, typer.Option("--align", help="event")] = "auto",
+    ...         sync: Annotated[bool, typer.Option("--sync/--no-sync")] = True): ...
+    >>> option_flags(cmd)
+    {'align': ['--align'], 'sync': ['--sync', '--no-sync']}
+    """
+    flags: dict[str, list[str]] = {}
+    for name, param in inspect.signature(func, eval_str=True).parameters.items():
+        found = [*getattr(param.annotation, "__metadata__", ()), param.default]
+        info = next((m for m in found if isinstance(m, typer.models.OptionInfo)), None)
+        if info is None:
+            continue
+        # In an Annotated option the first declaration sits where a default would (Typer's convention).
+        given = [info.default] if isinstance(info.default, str) else []
+        decls = [d.strip() for decl in [*given, *(info.param_decls or ())] for d in decl.split("/")]
+        flags[name] = [d for d in decls if d.startswith("--")] or [f"--{name.replace('_', '-')}"]
+    return flags
+
+
 def _raise_interrupted(signum: int, frame: Any) -> None:
     raise Interrupted(signum=signum)
 
@@ -98,7 +163,7 @@ def command(func: F) -> F:
         except KeyboardInterrupt as exc:
             raise interrupted_exit(exc) from None
         except InputError as exc:
-            raise fail(str(exc)) from None
+            raise fail(cli_message(exc, option_flags(func))) from None
         except BrokenPipeError:  # the reader went away (`trackkit info x | head`): stop quietly
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, sys.stdout.fileno())
@@ -126,7 +191,7 @@ def _check_numeric_options(kwargs: dict[str, Any]) -> None:
             continue
         problem = check_option(name, float(value))
         if problem:
-            raise InputError(f"--{name.replace('_', '-')}: {problem}")
+            raise InputError(problem, param=name)
 
 
 def _internal(exc: BaseException) -> typer.Exit:

@@ -171,19 +171,22 @@ def load_profile(name_or_path: str | Path) -> ImuProfile:
     path = PROFILE_DIR / f"{text}.toml" if (PROFILE_DIR / f"{text}.toml").is_file() else Path(text)
     if not path.is_file():
         raise InputError(
-            f"--profile: expected a bundled IMU profile {bundled_profiles()} or a TOML file, found {text!r}"
+            f"expected a bundled IMU profile {bundled_profiles()} or a TOML file, found {text!r}",
+            param="profile",
         )
     data = read_toml(path)
     data.setdefault("name", path.stem)
     return build(ImuProfile, data, origin=str(path))
 
 
-def parse_pairs(text: str | None, option: str) -> dict[str, str]:
+def parse_pairs(text: str | None, param: str) -> dict[str, str]:
     """``"a=X,b=Y"`` -> ``{"a": "X", "b": "Y"}`` (names may hold spaces, not commas).
+
+    ``param`` is the parameter the text came from, for the error message.
 
     Examples
     --------
-    >>> parse_pairs("t=Time (s), ax=AccX", "--map")
+    >>> parse_pairs("t=Time (s), ax=AccX", "mapping")
     {'t': 'Time (s)', 'ax': 'AccX'}
     """
     out: dict[str, str] = {}
@@ -193,7 +196,7 @@ def parse_pairs(text: str | None, option: str) -> dict[str, str]:
         key, sep, value = item.partition("=")
         if not sep or not key.strip() or not value.strip():
             raise InputError(
-                f"{option}: expected KEY=VALUE pairs separated by commas, found {item.strip()!r}"
+                f"expected KEY=VALUE pairs separated by commas, found {item.strip()!r}", param=param
             )
         out[key.strip()] = value.strip()
     return out
@@ -212,9 +215,9 @@ def profile_from_options(
     prof = base if base is not None else ImuProfile()
     changes: dict[str, Any] = {}
     if mapping:
-        changes["columns"] = {**prof.columns, **parse_pairs(mapping, "--map")}
+        changes["columns"] = {**prof.columns, **parse_pairs(mapping, "mapping")}
     if units:
-        changes["units"] = {**prof.units, **parse_pairs(units, "--units")}
+        changes["units"] = {**prof.units, **parse_pairs(units, "units")}
     if sep is not None:
         changes["sep"] = "\t" if sep in ("tab", "\\t") else sep
     if decimal is not None:
@@ -253,7 +256,7 @@ def unit_scale(channel: str, unit: str) -> float:
         "ref_deg": {"deg": 1.0, "rad": 180.0 / math.pi},
     }
     if group not in table:
-        raise InputError(f"--units: expected a channel or t/accel/gyro/ref_deg, found {channel!r}")
+        raise InputError(f"expected a channel or t/accel/gyro/ref_deg, found {channel!r}", param="units")
     if u not in table[group]:
         raise InputError(f"units of {channel}: expected one of {sorted(table[group])}, found {unit!r}")
     return table[group][u]
@@ -300,8 +303,9 @@ def read_imu(
         return _robot_log(path, robot if robot is not None else load_robot())
     if profile is None or not profile.columns:
         raise InputError(
-            f"{path}: expected the robot's 14-field log or a column map (--profile or --map t=...,ax=...), "
-            "found neither"
+            "expected the robot's 14-field log or a column map (a profile with columns), found neither",
+            param="profile",
+            where=str(path),
         )
     return _table(path, profile)
 
