@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import stat
 import tempfile
@@ -121,8 +122,6 @@ def to_json(obj: Any) -> str:
 
 
 def _plain(obj: Any) -> Any:
-    import math
-
     import numpy as np
 
     if isinstance(obj, dict):

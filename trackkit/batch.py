@@ -64,8 +64,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from trackkit.atomic import write_json
+from trackkit import __version__
+from trackkit.atomic import atomic_path, write_json
+from trackkit.config import DEFAULT_ROBOT, load_protocol, load_robot, protocol_path
 from trackkit.errors import InputError, Interrupted
+from trackkit.procs import run_isolated
+from trackkit.schema import read_toml
 
 STATUSES = ("ran", "cached", "failed", "cancelled")
 
@@ -129,8 +133,6 @@ def split_overrides(values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, A
 
 
 def _load_configs(params: dict[str, Any]):
-    from trackkit.config import load_protocol, load_robot
-
     robot_sets, protocol_sets = split_overrides(params.get("set") or {})
     robot = load_robot(params.get("robot"), overrides=robot_sets)
     protocol = load_protocol(params["protocol"], overrides=protocol_sets)
@@ -191,7 +193,6 @@ def _scalars(results: dict[str, Any]) -> dict[str, Any]:
 
 
 def _telemetry(params: dict[str, Any]):
-    from trackkit.config import load_protocol, load_robot
     from trackkit.io.telemetry import read_telemetry
 
     robot = load_robot(params.get("robot"))
@@ -230,7 +231,6 @@ def _run_step(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
 
 
 def _run_dyno(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
-    from trackkit.config import load_robot
     from trackkit.dyno import analyse_session
 
     result = analyse_session(params["session"], robot=load_robot(params.get("robot")))
@@ -247,7 +247,6 @@ def _dyno_reads(params: dict[str, Any]) -> list[Path]:
 
 def _run_track(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
     from trackkit.analysis.kinematics import Smoother
-    from trackkit.config import load_robot
     from trackkit.report.track import write_outputs
     from trackkit.vision.track import TrackOptions, parse_roi, track_video
 
@@ -437,9 +436,6 @@ def job_hash(kind: str, params: dict[str, Any], files: tuple[str, ...], reads: l
     (the bundled one when none is given); ``reads`` (files the job reads besides
     its parameters) by content.
     """
-    from trackkit import __version__
-    from trackkit.config import DEFAULT_ROBOT, protocol_path
-
     key: dict[str, Any] = {"kind": kind, "version": __version__, "params": {}}
     for name, value in sorted(params.items()):
         if name in files and value is not None:
@@ -467,9 +463,6 @@ def plan_batch(manifest: str | Path, *, out_dir: str | Path | None = None) -> Pl
         On an unknown kind or key, a missing required parameter, a missing
         input file, a bad sweep or duplicate job names — before anything runs.
     """
-    from trackkit.config import protocol_path
-    from trackkit.schema import read_toml
-
     manifest = Path(manifest)
     data = read_toml(manifest)
     origin = str(manifest)
@@ -635,8 +628,6 @@ def _run_isolated(jobs: list[Job], dirs: list[str], workers: int) -> Iterator[di
     A job whose process dies without a record (an abort, a segfault) gives a
     ``failed`` record saying how it ended.
     """
-    from trackkit.procs import run_isolated
-
     for index, ok, value in run_isolated(_execute, list(zip(jobs, dirs, strict=True)), workers):
         if ok:
             yield value
@@ -728,7 +719,6 @@ def write_table(rows: list[dict[str, Any]], out_dir: Path) -> tuple[Path, Path]:
     """Write ``results.csv`` and ``results.json``; returns their paths."""
     import pandas as pd
 
-    from trackkit.atomic import atomic_path
 
     frame = pd.DataFrame(rows)
     for col in frame.columns:

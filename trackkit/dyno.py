@@ -80,6 +80,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from trackkit.config import Propeller, load_protocol, load_robot
 from trackkit.errors import InputError
 from trackkit.io.dyno import (
     HX711_MAX,
@@ -87,8 +88,10 @@ from trackkit.io.dyno import (
     read_bench_log,
     read_calibration_readings,
 )
+from trackkit.motor import DCMotor, bollard, fit_motor
+from trackkit.propeller import bollard_point
 from trackkit.schema import build, read_toml
-from trackkit.trial import Trial
+from trackkit.trial import Trial, make_trial
 
 # ----------------------------------------------------------------------------- settings
 
@@ -625,8 +628,6 @@ def thrust_trace(analysis: LogAnalysis) -> Trial:
     ``thrust_gf`` is the load above the drifting zero; rejected glitches are
     NaN with ``flag = "glitch"`` (else ``"ok"``).
     """
-    from trackkit.trial import make_trial
-
     knots = {}
     for p in analysis.pulses:
         for w in (p.before, p.after):
@@ -748,8 +749,6 @@ def load_session(path: str | Path) -> Session:
                 cal[key] = cal.pop(alias)
     session = build(Session, data, origin=str(path))
     if session.protocol:
-        from trackkit.config import load_protocol
-
         try:
             load_protocol(session.protocol)
         except InputError as exc:
@@ -938,7 +937,6 @@ def expected_on_s(protocol_name: str | None) -> tuple[float, ...]:
     """Planned durations of a protocol's relay-on phases (empty without one)."""
     if not protocol_name:
         return ()
-    from trackkit.config import load_protocol
 
     phases = load_protocol(protocol_name).phases
     return tuple(float(ph.planned_duration_s) for ph in phases if ph.relay and ph.planned_duration_s)
@@ -959,10 +957,6 @@ def analyse_session(path: str | Path, *, robot: Any = None) -> SessionResult:
 
 def analyse(session: Session, *, robot: Any = None) -> SessionResult:
     """Analyse a validated :class:`Session` (see :func:`analyse_session`)."""
-    from trackkit.config import Propeller, load_robot
-    from trackkit.motor import DCMotor, bollard
-    from trackkit.propeller import bollard_point
-
     robot = robot if robot is not None else load_robot()
     motor = DCMotor.from_config(robot.motor)
     calibration = session_calibration(session)
@@ -988,8 +982,6 @@ def analyse(session: Session, *, robot: Any = None) -> SessionResult:
 
 def _session_motor_fit(runs: list[RunResult], robot: Any) -> Any:
     """This session's motor constants (:func:`trackkit.motor.fit_motor`), or None."""
-    from trackkit.motor import fit_motor
-
     rows = [r.to_dict() for r in runs]
     rows = [d for d in rows if all(math.isfinite(d[k]) for k in ("thrust_gf", "current_a", "voltage_v"))]
     if len({(d["blades"], d["diameter_mm"]) for d in rows}) < 2:

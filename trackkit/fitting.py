@@ -45,6 +45,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,7 +54,11 @@ from typing import Any
 import numpy as np
 
 from trackkit.analysis.compare import Side, align, load_side, wrap_deg
+from trackkit.atomic import write_json, write_text
+from trackkit.config import DEFAULT_ROBOT, load_protocol, load_robot
 from trackkit.errors import InputError
+from trackkit.io.telemetry import telemetry_trial
+from trackkit.schema import read_toml, set_dotted
 
 DEFAULT_PARAMS = ("added_mass_scale", "thrust_scale", "drag_scale")
 #: Residual scale of each channel (residual = difference / scale).
@@ -87,7 +92,6 @@ def param_key(name: str) -> str:
 def sim2d_side(protocol: Any, robot: Any, seed: int) -> Side:
     """Run :func:`sim2d.simulate` and return its track and telemetry as one side."""
     import sim2d
-    from trackkit.io.telemetry import telemetry_trial
 
     result = sim2d.simulate(protocol, robot, seed=seed, metrics=False)
     telemetry = result.telemetry
@@ -332,8 +336,6 @@ def fit_trials(
     from scipy.optimize import least_squares
     from scipy.stats import t as student_t
 
-    from trackkit.config import DEFAULT_ROBOT, load_protocol, load_robot
-    from trackkit.schema import read_toml, set_dotted
 
     if start not in ("grid", "robot"):
         raise InputError(f"expected grid or robot, found {start!r}", param="start")
@@ -572,8 +574,6 @@ def toml_dumps(data: dict[str, Any], *, header: str = "") -> str:
 
 
 def _key(key: str) -> str:
-    import re
-
     return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
 
 
@@ -597,8 +597,6 @@ def _value(value: Any) -> str:
 
 def write_fit(result: FitResult, out_dir: str | Path, *, robot_name: str = "robot_fitted.toml") -> list[Path]:
     """Write ``fit.json`` and the fitted robot config into ``out_dir``; returns the paths."""
-    from trackkit.atomic import write_json, write_text
-
     out = Path(out_dir)
     fitted = ", ".join(
         f"{n} = {v:.4g} [{lo:.4g}, {hi:.4g}]"

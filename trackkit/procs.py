@@ -11,12 +11,18 @@ process of its own, so one that crashes its process fails alone.
 from __future__ import annotations
 
 import ctypes
+import functools
+import multiprocessing
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
+from multiprocessing.connection import wait as wait_ready
 from multiprocessing.process import BaseProcess
 from typing import Any
+
+from trackkit.errors import Interrupted
 
 _PR_SET_PDEATHSIG = 1
 
@@ -102,8 +108,6 @@ class DeferredSignals:
         self.pending = signum
 
     def __enter__(self) -> DeferredSignals:
-        import threading
-
         if threading.current_thread() is threading.main_thread():
             for sig in self._SIGNALS:
                 self._previous[sig] = signal.signal(sig, self._record)
@@ -112,8 +116,6 @@ class DeferredSignals:
     def check(self, detail: str = "") -> None:
         """Raise :class:`~trackkit.errors.Interrupted` if a signal came since the last check."""
         if self.pending is not None:
-            from trackkit.errors import Interrupted
-
             signum, self.pending = self.pending, None
             raise Interrupted(
                 f"{self.what}{' ' + detail if detail else ''}; nothing was written", signum=signum
@@ -157,9 +159,6 @@ def run_isolated(
     >>> sorted(run_isolated(abs, [-2, 3], workers=2))
     [(0, True, 2), (1, True, 3)]
     """
-    import multiprocessing
-    from multiprocessing.connection import wait
-
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     queue = list(enumerate(args))
@@ -173,7 +172,7 @@ def run_isolated(
                 proc.start()
                 sender.close()  # the child holds the only write end: EOF when it dies
                 running[receiver] = (index, proc)
-            for receiver in wait(list(running)):
+            for receiver in wait_ready(list(running)):
                 index, proc = running.pop(receiver)
                 try:
                     ok, value = receiver.recv()
@@ -200,8 +199,6 @@ def deferring_signals(what: str) -> Callable[[Callable[..., Any]], Callable[...,
     :func:`check_signals` at a safe point, and a Ctrl-C or SIGTERM that came
     meanwhile stops the run there with :class:`~trackkit.errors.Interrupted`.
     """
-    import functools
-
     def wrap(func: Callable[..., Any]) -> Callable[..., Any]:
         @functools.wraps(func)
         def inner(*args: Any, **kwargs: Any) -> Any:

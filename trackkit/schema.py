@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
 from trackkit.errors import InputError
+from trackkit.ranges import check_number
 
 T = TypeVar("T")
 
@@ -79,8 +80,6 @@ def build(cls: type[T], data: Any, *, origin: str, prefix: str = "") -> T:
 
 
 def _in_range(root: str, name: str, value: Any, origin: str) -> Any:
-    from trackkit.ranges import check_number
-
     problem = check_number(root, name, value)
     if problem:
         raise InputError(f"{origin}: field '{name}': {problem}")

@@ -56,7 +56,11 @@ from typing import Any
 
 import numpy as np
 
+from trackkit.analysis.step import step_metrics
+from trackkit.analysis.taps import detect_taps, tap_metrics
+from trackkit.config import load_protocol, load_robot
 from trackkit.errors import InputError
+from trackkit.io.telemetry import read_telemetry
 from trackkit.trial import Trial, read_csv, read_trial
 
 EVENTS = ("auto", "surface_up_crossing", "step", "sine", "tap", "start")
@@ -364,8 +368,6 @@ def _read_table(path: Path, robot: Any) -> Trial:
     if path.suffix.lower() == ".csv":
         header = read_csv(path, nrows=1).columns
         if "t_ms" in header and "t_s" not in header:
-            from trackkit.io.telemetry import read_telemetry
-
             return read_telemetry(path, robot=robot)
     return read_trial(path)
 
@@ -522,8 +524,6 @@ def _pitch_onset(side: Side, fraction: float = 0.1) -> float | None:
 def _first_tap(side: Side) -> float | None:
     for trial in (side.telemetry, side.track):
         if trial is not None and "pitch_rate_deg_s" in trial.data.columns:
-            from trackkit.analysis.taps import detect_taps
-
             taps = detect_taps(trial)["tap_times_s"]
             if taps:
                 return float(taps[0])
@@ -582,8 +582,6 @@ def align(a: Side, b: Side, *, event: str = "auto", protocol: Any = None) -> dic
         if protocol is None:
             name = a.protocol or b.protocol
             if name:
-                from trackkit.config import load_protocol
-
                 try:
                     protocol = load_protocol(name)
                 except InputError:
@@ -772,12 +770,8 @@ def side_metric_values(
 
                 values.update(sine_metrics(tel, protocol=protocol))
             elif event == "step" and {"pitch_est_deg", "pitch_ref_deg"} <= cols:
-                from trackkit.analysis.step import step_metrics
-
                 values.update(step_metrics(tel))
             elif event == "tap" and {"pitch_rate_deg_s", "pitch_est_deg", "pitch_ref_deg"} <= cols:
-                from trackkit.analysis.taps import tap_metrics
-
                 taps = tap_metrics(tel, protocol=protocol)
                 recoveries = [r for r in taps["recovery_s"] if r is not None]
                 values.update(
@@ -922,14 +916,10 @@ def compare(
         body_length_mm = side_a.body_length_mm or side_b.body_length_mm
     if body_length_mm is None:
         if robot is None:
-            from trackkit.config import load_robot
-
             robot = load_robot()
         body_length_mm = robot.body.length_mm
     if _has_metrics(side_a) and _has_metrics(side_b):
         if protocol is None and (side_a.protocol or side_b.protocol):
-            from trackkit.config import load_protocol
-
             try:
                 protocol = load_protocol(side_a.protocol or side_b.protocol)
             except InputError:

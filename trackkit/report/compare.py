@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from trackkit.analysis.compare import Comparison, Side
-from trackkit.atomic import atomic_path, write_json
+from trackkit.analysis.compare import Comparison, Side, align, compare
+from trackkit.atomic import atomic_path, write_json, write_text
+from trackkit.bundled import bundled_path
+from trackkit.config import load_protocol, load_robot
+from trackkit.fitting import DEFAULT_PARAMS, fit_trials, param_key, write_fit
+from trackkit.report.section import DemoSection
 from trackkit.report.tables import format_value, markdown_table, text_table
 
 
@@ -133,8 +138,6 @@ def overlay_figures(result: Comparison, out_dir: str | Path, *, prefix: str = "c
 
 def write_comparison(result: Comparison, out_dir: str | Path) -> list[Path]:
     """Write ``compare.json``, ``compare.md`` and the overlay figures into ``out_dir``."""
-    from trackkit.atomic import write_text
-
     out = Path(out_dir)
     files = [write_json(out / "compare.json", result.to_dict())]
     figures = overlay_figures(result, out)
@@ -154,7 +157,6 @@ def fit_figures(result: Any, out_dir: str | Path, *, prefix: str = "fit") -> lis
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from trackkit.analysis.compare import align
 
     out = Path(out_dir)
     written: list[Path] = []
@@ -206,14 +208,7 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     with it (metrics, RMSE, overlays), then fits the three hydrodynamic scale
     factors and writes the fitted robot config.
     """
-    import json
-
     import sim2d
-    from trackkit.analysis.compare import compare
-    from trackkit.bundled import bundled_path
-    from trackkit.config import load_protocol, load_robot
-    from trackkit.fitting import DEFAULT_PARAMS, fit_trials, param_key, write_fit
-    from trackkit.report.section import DemoSection
 
     data_dir = bundled_path("datasets", "measured_leap")
     out = Path(out_dir) / "compare_fit"

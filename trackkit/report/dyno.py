@@ -32,7 +32,12 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from trackkit.atomic import write_json, write_text
-from trackkit.dyno import RunResult, SessionResult, thrust_trace
+from trackkit.bundled import bundled_path
+from trackkit.config import load_robot
+from trackkit.dyno import RunResult, SessionResult, analyse_session, thrust_trace
+from trackkit.io.dyno import tare_text
+from trackkit.motor import DCMotor
+from trackkit.motor import sweep as electric_sweep
 from trackkit.propeller import bollard_sweep
 from trackkit.report.propeller import (
     PAPER_MEASURED_GF,
@@ -41,7 +46,8 @@ from trackkit.report.propeller import (
     save_figure,
     thrust_diameter_figure,
 )
-from trackkit.report.tables import markdown_table
+from trackkit.report.section import DemoSection
+from trackkit.report.tables import markdown_table, text_table
 from trackkit.trial import write_trial
 
 RUN_COLUMNS = (
@@ -147,8 +153,6 @@ def measured_model_figure(result: SessionResult, path: Path, *, motor: Any) -> P
     The curves are the robot's fitted motor (:class:`trackkit.motor.DCMotor`,
     from ``motor``, the robot's ``[motor]``) at the session's mean run voltage.
     """
-    from trackkit.motor import DCMotor
-
     geometry = {(r.spec.pitch_ratio, r.spec.area_ratio) for r in result.runs}
     pd_, ae = sorted(geometry)[0]
     d = np.linspace(10.0, 30.0, 81)
@@ -183,12 +187,10 @@ def measured_model_figure(result: SessionResult, path: Path, *, motor: Any) -> P
 
 def measured_electrics_figure(result: SessionResult, path: Path, *, motor: Any) -> Path:
     """Measured current and gf/W per run over the fitted motor's curves at the session's mean voltage."""
-    from trackkit.motor import DCMotor, sweep
-
     geometry = sorted({(r.spec.pitch_ratio, r.spec.area_ratio) for r in result.runs})
     pd_, ae = geometry[0]
     volts = float(np.mean([r.model.voltage_v for r in result.runs]))
-    rows = sweep(
+    rows = electric_sweep(
         np.linspace(10.0, 30.0, 81),
         motor=DCMotor.from_config(motor),
         voltage_v=volts,
@@ -272,8 +274,6 @@ def session_markdown(result: SessionResult, figures: list[Path]) -> str:
 
 def write_session_report(result: SessionResult, out_dir: str | Path, *, robot: Any = None) -> list[Path]:
     """Write the Markdown report, the JSON result and the figures; return the files written."""
-    from trackkit.config import load_robot
-
     out = Path(out_dir)
     robot = robot if robot is not None else load_robot()
     figures = [
@@ -313,8 +313,6 @@ def write_thrust_stand_report(summary: dict[str, Any], out_dir: str | Path) -> l
     figure = save_figure(fig, out / f"thrust_stand_{stem}.png")
     head = {k: v for k, v in summary.items() if k != "steps"}
     if "tare" in head:
-        from trackkit.io.dyno import tare_text
-
         head["tare"] = tare_text(head["tare"])
     md = "\n".join(
         [
@@ -333,12 +331,6 @@ def write_thrust_stand_report(summary: dict[str, Any], out_dir: str | Path) -> l
 
 def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool = True):
     """The demo's dynamometer part: the bundled session's report and the model figures."""
-    from trackkit.bundled import bundled_path
-    from trackkit.config import load_robot
-    from trackkit.dyno import analyse_session
-    from trackkit.report.section import DemoSection
-    from trackkit.report.tables import text_table
-
     start = time.perf_counter()
     robot = load_robot(robot_path)
     folder = Path(out_dir) / "dyno"

@@ -17,8 +17,14 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.projections.polar import PolarAxes
 
+from trackkit.analysis.replay import replay
+from trackkit.analysis.step import step_metrics
+from trackkit.analysis.taps import tap_metrics
 from trackkit.atomic import atomic_path, write_json, write_text
 from trackkit.bundled import bundled_path
+from trackkit.config import load_protocol, load_robot
+from trackkit.io.telemetry import read_telemetry
+from trackkit.report.section import DemoSection
 from trackkit.report.tables import markdown_table, text_table
 from trackkit.trial import Trial
 
@@ -278,13 +284,7 @@ def console_table(kind: str, results: Sequence[dict[str, Any]], names: Sequence[
 # ----------------------------------------------------------------------------- demo
 def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool = True):
     """Run sine, taps, step and replay on the bundled logs; figures and tables into ``out_dir/telemetry``."""
-    from trackkit.analysis.replay import replay
     from trackkit.analysis.sine import sine_metrics
-    from trackkit.analysis.step import step_metrics
-    from trackkit.analysis.taps import tap_metrics
-    from trackkit.config import load_protocol, load_robot
-    from trackkit.io.telemetry import read_telemetry
-    from trackkit.report.section import DemoSection
 
     robot = load_robot(robot_path)
     out = Path(out_dir) / "telemetry"
