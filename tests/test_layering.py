@@ -81,6 +81,7 @@ def _module_files() -> dict[str, Path]:
 
 
 MODULES = _module_files()
+TREES = {module: ast.parse(path.read_text(encoding="utf-8"), str(path)) for module, path in MODULES.items()}
 
 
 def _resolve(importer: str, node: ast.ImportFrom) -> str:
@@ -108,9 +109,12 @@ class _Collector(ast.NodeVisitor):
         self.functions = 0
         self.type_checking = 0
         self.found: list[Import] = []
+        self.external: set[str] = set()  # third-party and stdlib modules imported at the top
 
     def _add(self, name: str, node: ast.AST) -> None:
         target = _owner(name)
+        if target is None and not (self.functions or self.type_checking) and name:
+            self.external.add(name)
         if target is not None and target != self.module:
             where = f"{MODULES[self.module].relative_to(REPO)}:{getattr(node, 'lineno', 0)}"
             self.found.append(Import(self.module, target, where, self.functions > 0, self.type_checking > 0))
@@ -154,16 +158,18 @@ class _Collector(ast.NodeVisitor):
         self.generic_visit(node)
 
 
-def _imports() -> list[Import]:
+def _imports() -> tuple[list[Import], dict[str, set[str]]]:
     found: list[Import] = []
-    for module, path in MODULES.items():
+    external: dict[str, set[str]] = {}
+    for module in MODULES:
         collector = _Collector(module)
-        collector.visit(ast.parse(path.read_text(encoding="utf-8"), filename=str(path)))
+        collector.visit(TREES[module])
         found += collector.found
-    return found
+        external[module] = collector.external
+    return found, external
 
 
-IMPORTS = _imports()
+IMPORTS, EXTERNAL = _imports()
 
 
 def layer_of(module: str) -> int:
@@ -275,7 +281,7 @@ def _flag_messages() -> dict[str, list[str]]:
         if layer_of(module) == len(LAYERS) - 1:  # the command line itself
             continue
         rel = str(path.relative_to(REPO))
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        for node in ast.walk(TREES[module]):
             if not (isinstance(node, ast.Call) and ast.unparse(node.func).endswith("InputError")):
                 continue
             texts = [n.value for n in ast.walk(node) if isinstance(n, ast.Constant)]
@@ -294,3 +300,52 @@ def test_library_errors_name_parameters_not_options() -> None:
     wrong = [site for rel, sites in found.items() if rel not in FLAG_WORDING_PENDING for site in sites]
     assert not wrong, "library errors naming command-line options (use param=...):\n" + "\n".join(wrong)
     assert sorted(set(FLAG_WORDING_PENDING) - set(found)) == [], "drop these from FLAG_WORDING_PENDING"
+
+
+#: Packages slow to import (or optional): a function may import them, or a package module
+#: that imports them, only when it needs them. ``scipy.constants`` is not among them.
+HEAVY = ("matplotlib", "rerun", "pymunk", "cv2", "pandas", "pyarrow", "dask", "distributed", "ahrs",
+         "imufusion", "skimage", "scipy.optimize", "scipy.signal", "scipy.stats", "scipy.integrate",
+         "scipy.interpolate", "scipy.ndimage")  # fmt: skip
+
+#: Files whose light in-function imports their owners (tracker, simulator, IMU reader) are
+#: reworking this session; every other library file imports at the top what is light.
+LAZY_PENDING = {"sim2d", "trackkit/vision", "trackkit/io/imu.py", "trackkit/report/track.py"}
+
+
+def _loads(module: str) -> set[str]:
+    """The heavy packages that importing ``module`` loads (its top-level imports, transitively)."""
+    seen: set[str] = set()
+    todo = [module]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        parts = name.split(".")
+        todo += [".".join(parts[:k]) for k in range(1, len(parts)) if ".".join(parts[:k]) in MODULES]
+        todo += [i.target for i in IMPORTS if i.importer == name and not (i.in_function or i.type_checking)]
+    return {h for m in seen for ext in EXTERNAL[m] for h in HEAVY if ext == h or ext.startswith(h + ".")}
+
+
+def test_heavy_closure_sees_what_a_module_loads() -> None:
+    assert "matplotlib" in _loads("trackkit.report.propeller")  # `from matplotlib.figure import Figure`
+    assert "pymunk" in _loads("sim2d.runner")  # through sim2d.world
+    assert _loads("trackkit.errors") == set()
+
+
+def test_in_function_imports_are_for_heavy_packages() -> None:
+    """A library function imports a package module lazily only if that loads a heavy package.
+
+    The command line (its own layer) imports the library lazily to start fast, and is not checked.
+    """
+    light = []
+    for i in IMPORTS:
+        where = i.where.split(":")[0]
+        if not i.in_function or layer_of(i.importer) == len(LAYERS) - 1:
+            continue
+        if any(where == p or where.startswith(p + "/") for p in LAZY_PENDING):
+            continue
+        if not _loads(i.target) - _loads(i.importer):
+            light.append(f"{i.where}: {i.target} (loads nothing heavy the module has not already loaded)")
+    assert not light, "import these at the top of the file:\n" + "\n".join(light)
