@@ -117,81 +117,26 @@ def _describe(tp: Any) -> str:
 
 
 def _convert(tp: Any, value: Any, origin: str, name: str, root: str = "") -> Any:
+    """``value`` checked against the annotation ``tp`` and converted: one step per kind of annotation.
+
+    ``origin`` is the file and ``name`` the dotted field (for messages), ``root``
+    the top-level class (for the range table of :mod:`trackkit.ranges`).
+    """
     org = get_origin(tp)
     if isinstance(tp, type) and dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
-            raise _fail(origin, name, "a table", value)
-        hints = get_type_hints(tp)
-        fields = {f.name: f for f in dataclasses.fields(tp) if f.init}
-        unknown = sorted(set(value) - set(fields))
-        if unknown:
-            where = f"field '{_field_name(name, unknown[0])}'"
-            raise InputError(f"{origin}: {where}: unknown key (expected one of {sorted(fields)})")
-        kwargs = {}
-        for fname, fdef in fields.items():
-            full = _field_name(name, fname)
-            if fname in value:
-                kwargs[fname] = _convert(hints[fname], value[fname], origin, full, root)
-            elif fdef.default is dataclasses.MISSING and fdef.default_factory is dataclasses.MISSING:
-                raise InputError(
-                    f"{origin}: field '{full}': expected {_describe(hints[fname])}, found it missing"
-                )
-        obj = tp(**kwargs)
-        check = getattr(obj, "check", None)
-        if callable(check):
-            problem = check()
-            if problem:
-                raise InputError(f"{origin}: {('field ' + repr(name) + ': ') if name else ''}{problem}")
-        return obj
+        return _convert_dataclass(tp, value, origin, name, root)
     if org in (typing.Union, types.UnionType):
-        args = get_args(tp)
-        if value is None and type(None) in args:
-            return None
-        errors = []
-        for arg in args:
-            if arg is type(None):
-                continue
-            try:
-                return _convert(arg, value, origin, name, root)
-            except InputError as exc:
-                errors.append(exc)
-        if len(errors) == 1:  # ``X | None``: X's own message (e.g. a range) says more
-            raise errors[0]
-        raise _fail(origin, name, _describe(tp), value)
+        return _convert_union(tp, value, origin, name, root)
     if org is Literal:
         if value not in get_args(tp):
             raise _fail(origin, name, _describe(tp), value)
         return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise _fail(origin, name, "true or false", value)
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise _fail(origin, name, "an integer", value)
-        return _in_range(root, name, value, origin)
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise _fail(origin, name, "a number", value)
-        return _in_range(root, name, float(value), origin)
-    if tp is str:
-        if not isinstance(value, str):
-            raise _fail(origin, name, "a string", value)
-        return value
+    if tp in (bool, int, float, str):
+        return _convert_scalar(tp, value, origin, name, root)
     if tp is Any:
         return value
     if org is tuple:
-        args = get_args(tp)
-        if not isinstance(value, list | tuple):
-            raise _fail(origin, name, "an array", value)
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(args[0], v, origin, f"{name}[{i}]", root) for i, v in enumerate(value))
-        if len(value) != len(args):
-            raise _fail(origin, name, f"an array of {len(args)} values", value)
-        return tuple(
-            _convert(a, v, origin, f"{name}[{i}]", root)
-            for i, (a, v) in enumerate(zip(args, value, strict=True))
-        )
+        return _convert_tuple(tp, value, origin, name, root)
     if org is list:
         (arg,) = get_args(tp)
         if not isinstance(value, list):
@@ -203,6 +148,83 @@ def _convert(tp: Any, value: Any, origin: str, name: str, root: str = "") -> Any
             raise _fail(origin, name, "a table", value)
         return {k: _convert(arg, v, origin, _field_name(name, k), root) for k, v in value.items()}
     raise TypeError(f"schema: unsupported annotation {tp!r} for {name}")
+
+
+def _convert_dataclass(tp: type, value: Any, origin: str, name: str, root: str) -> Any:
+    """A table as the dataclass ``tp``: no unknown keys, every required field, then ``tp.check()``."""
+    if not isinstance(value, dict):
+        raise _fail(origin, name, "a table", value)
+    hints = get_type_hints(tp)
+    fields = {f.name: f for f in dataclasses.fields(tp) if f.init}
+    unknown = sorted(set(value) - set(fields))
+    if unknown:
+        where = f"field '{_field_name(name, unknown[0])}'"
+        raise InputError(f"{origin}: {where}: unknown key (expected one of {sorted(fields)})")
+    kwargs = {}
+    for fname, fdef in fields.items():
+        full = _field_name(name, fname)
+        if fname in value:
+            kwargs[fname] = _convert(hints[fname], value[fname], origin, full, root)
+        elif fdef.default is dataclasses.MISSING and fdef.default_factory is dataclasses.MISSING:
+            expected = _describe(hints[fname])
+            raise InputError(f"{origin}: field '{full}': expected {expected}, found it missing")
+    obj = tp(**kwargs)
+    check = getattr(obj, "check", None)
+    if callable(check):
+        problem = check()
+        if problem:
+            raise InputError(f"{origin}: {('field ' + repr(name) + ': ') if name else ''}{problem}")
+    return obj
+
+
+def _convert_union(tp: Any, value: Any, origin: str, name: str, root: str) -> Any:
+    """The first member of the union that takes ``value`` (``None`` for an optional field)."""
+    args = get_args(tp)
+    if value is None and type(None) in args:
+        return None
+    errors = []
+    for arg in args:
+        if arg is type(None):
+            continue
+        try:
+            return _convert(arg, value, origin, name, root)
+        except InputError as exc:
+            errors.append(exc)
+    if len(errors) == 1:  # ``X | None``: X's own message (e.g. a range) says more
+        raise errors[0]
+    raise _fail(origin, name, _describe(tp), value)
+
+
+def _convert_scalar(tp: type, value: Any, origin: str, name: str, root: str) -> Any:
+    """A bool, int, float or str; numbers within their range (a bool is no number, an int is a float)."""
+    number = not isinstance(value, bool) and isinstance(value, int | float)
+    accepted = {
+        bool: isinstance(value, bool),
+        int: number and isinstance(value, int),
+        float: number,
+        str: isinstance(value, str),
+    }[tp]
+    if not accepted:
+        raise _fail(origin, name, _describe(tp), value)
+    if tp is int:
+        return _in_range(root, name, value, origin)
+    if tp is float:
+        return _in_range(root, name, float(value), origin)
+    return value
+
+
+def _convert_tuple(tp: Any, value: Any, origin: str, name: str, root: str) -> tuple[Any, ...]:
+    """An array as ``tuple[X, ...]`` (any length) or ``tuple[X, Y]`` (that many values)."""
+    args = get_args(tp)
+    if not isinstance(value, list | tuple):
+        raise _fail(origin, name, "an array", value)
+    if len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_convert(args[0], v, origin, f"{name}[{i}]", root) for i, v in enumerate(value))
+    if len(value) != len(args):
+        raise _fail(origin, name, f"an array of {len(args)} values", value)
+    return tuple(
+        _convert(a, v, origin, f"{name}[{i}]", root) for i, (a, v) in enumerate(zip(args, value, strict=True))
+    )
 
 
 def set_dotted(
