@@ -290,6 +290,13 @@ def fit_trials(
 ) -> FitResult:
     """Fit robot parameters so simulations of the trials' protocols match the trials.
 
+    The steps: the parameters and their start values (:func:`_parameters`,
+    :func:`_start_values`), each trial's protocol and seed (:func:`_trial_runs`),
+    the simulations (:class:`_Simulations`, cached by parameter values), the
+    residual grids at the start values (:class:`_Problem`), least squares
+    (:func:`_solve`), the uncertainties (:func:`_uncertainty`) and the fitted
+    robot config (:func:`_fitted_robot_data`).
+
     Parameters
     ----------
     measured : sequence of path, Trial or Side
@@ -333,24 +340,87 @@ def fit_trials(
         No parameters, an unknown or non-numeric parameter, a trial without a
         protocol, or data that do not overlap the simulation.
     """
-    from scipy.optimize import least_squares
-    from scipy.stats import t as student_t
-
-
     if start not in ("grid", "robot"):
         raise InputError(f"expected grid or robot, found {start!r}", param="start")
+    names, keys = _parameters(params)
+    overrides = dict(overrides or {})
+    base_robot = load_robot(robot_path, overrides=overrides)
+    x0 = _start_values(base_robot, names, keys)
+    sides = [load_side(m, robot=base_robot) for m in measured]
+    if not sides:
+        raise InputError("fit: expected at least one measured trial, found none")
+    protocols, seeds = _trial_runs(sides, protocol=protocol, case=case, seed=seed)
+    sims = _Simulations(simulate or sim2d_side, protocols, seeds, robot_path, overrides, keys)
+    sims0 = sims(x0)
+    targets = [_setup_target(s, p, sim, window_s) for s, p, sim in zip(sides, protocols, sims0, strict=True)]
+    problem = _Problem(targets, sims)
+    before = problem.summary(x0)
+    sol = _solve(problem, x0, start=start, max_sim_runs=max_sim_runs)
+    x = sol.x
+    stderr_iid, stderr, factor, lag1, tq = _uncertainty(sol, targets)
+    after = problem.summary(x)
+    data = _fitted_robot_data(
+        robot_path, {**overrides, **dict(zip(keys, (float(v) for v in x), strict=True))}
+    )
+    sims_after = sims(x)
+    alignments = [
+        align(t.side, s, event="auto", protocol=t.protocol) for t, s in zip(targets, sims_after, strict=True)
+    ]
+    failed = f"; {len(problem.failed)} runs could not be aligned (penalised)" if problem.failed else ""
+    return FitResult(
+        trials=sides,
+        names=names,
+        keys=keys,
+        initial=x0,
+        values=x,
+        stderr=stderr,
+        ci_low=x - tq * stderr,
+        ci_high=x + tq * stderr,
+        stderr_iid=stderr_iid,
+        variance_factor=factor,
+        lag1=lag1,
+        residual_before=before,
+        residual_after=after,
+        samples=len(sol.fun),
+        sim_runs=sims.runs,
+        converged=bool(sol.status > 0),
+        message=str(sol.message) + failed,
+        robot_source=str(base_robot.source),
+        robot_data=data,
+        sims_before=sims0,
+        sims_after=sims_after,
+        alignments=alignments,
+    )
+
+
+def _parameters(params: Sequence[str]) -> tuple[list[str], list[str]]:
+    """The parameter names and their robot config keys.
+
+    Examples
+    --------
+    >>> _parameters([" thrust_scale", "controller.kp", ""])
+    (['thrust_scale', 'controller.kp'], ['hydro.thrust_scale', 'controller.kp'])
+    """
     names = [n.strip() for n in params if n.strip()]
     if not names:
         raise InputError("expected at least one parameter name, found none", param="params")
     if len(set(names)) != len(names):
         raise InputError(f"expected distinct names, found {names}", param="params")
-    keys = [param_key(n) for n in names]
-    overrides = dict(overrides or {})
-    base_robot = load_robot(robot_path, overrides=overrides)
+    return names, [param_key(n) for n in names]
+
+
+def _start_values(robot: Any, names: list[str], keys: list[str]) -> np.ndarray:
+    """The parameters' values in ``robot``: where the fit starts.
+
+    Examples
+    --------
+    >>> _start_values(load_robot(overrides={"controller.kp": 8.0}), ["kp"], ["controller.kp"])
+    array([8.])
+    """
     initial = []
     for name, key in zip(names, keys, strict=True):
         try:
-            value = _get(base_robot, key)
+            value = _get(robot, key)
         except (AttributeError, KeyError, TypeError):
             raise InputError(
                 f"expected a robot config field, found no {key!r} ({name})", param="params"
@@ -358,12 +428,13 @@ def fit_trials(
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InputError(f"expected a numeric field, found {key!r} = {value!r}", param="params")
         initial.append(float(value))
-    x0 = np.array(initial)
-    simulate = simulate or sim2d_side
+    return np.array(initial)
 
-    sides = [load_side(m, robot=base_robot) for m in measured]
-    if not sides:
-        raise InputError("fit: expected at least one measured trial, found none")
+
+def _trial_runs(
+    sides: Sequence[Side], *, protocol: Any, case: str | None, seed: int | None
+) -> tuple[list[Any], list[int]]:
+    """Each trial's protocol (its own, with its case, unless one is given for all) and simulator seed."""
     protocols, seeds = [], []
     for side in sides:
         seeds.append(_trial_seed(side) if seed is None else int(seed))
@@ -386,59 +457,90 @@ def fit_trials(
         elif case:
             proto = proto.with_case(case)
         protocols.append(proto)
+    return protocols, seeds
 
-    runs = {"n": 0}
-    cache: dict[tuple[float, ...], list[Side]] = {}
 
-    def run_all(x: np.ndarray) -> list[Side]:
+class _Simulations:
+    """The simulations of every trial at parameter values ``x``, each ``x`` run once (cached).
+
+    ``runs`` counts the simulations made.
+    """
+
+    def __init__(
+        self,
+        simulate: Simulator,
+        protocols: list[Any],
+        seeds: list[int],
+        robot_path: str | Path | None,
+        overrides: dict[str, Any],
+        keys: list[str],
+    ) -> None:
+        self.simulate, self.protocols, self.seeds = simulate, protocols, seeds
+        self.robot_path, self.overrides, self.keys = robot_path, overrides, keys
+        self.runs = 0
+        self._cache: dict[tuple[float, ...], list[Side]] = {}
+
+    def __call__(self, x: np.ndarray) -> list[Side]:
         key = tuple(float(v) for v in x)
-        if key not in cache:
-            robot = load_robot(robot_path, overrides={**overrides, **dict(zip(keys, key, strict=True))})
-            cache[key] = [simulate(p, robot, sd) for p, sd in zip(protocols, seeds, strict=True)]
-            runs["n"] += len(protocols)
-        return cache[key]
+        if key not in self._cache:
+            robot = load_robot(
+                self.robot_path, overrides={**self.overrides, **dict(zip(self.keys, key, strict=True))}
+            )
+            self._cache[key] = [
+                self.simulate(p, robot, sd) for p, sd in zip(self.protocols, self.seeds, strict=True)
+            ]
+            self.runs += len(self.protocols)
+        return self._cache[key]
 
-    sims0 = run_all(x0)
-    targets = [_setup_target(s, p, sim, window_s) for s, p, sim in zip(sides, protocols, sims0, strict=True)]
 
-    n_residuals = sum(len(t) for target in targets for t, _ in target.channels.values())
-    failed: list[tuple[float, ...]] = []
+class _Problem:
+    """The least-squares problem: the residuals of every trial's simulation at ``x`` on its grid."""
 
-    def residuals(x: np.ndarray) -> np.ndarray:
-        sims = run_all(x)
+    def __init__(self, targets: list[_Target], sims: _Simulations) -> None:
+        self.targets, self.sims = targets, sims
+        self.size = sum(len(t) for target in targets for t, _ in target.channels.values())
+        self.failed: list[tuple[float, ...]] = []
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        """All residuals at ``x``; a run that lost its alignment event gets a flat penalty."""
+        sims = self.sims(x)
         try:
-            return np.concatenate([_residuals(t, s)[0] for t, s in zip(targets, sims, strict=True)])
+            return np.concatenate([_residuals(t, s)[0] for t, s in zip(self.targets, sims, strict=True)])
         except InputError:
             # the run at x lost the event it is aligned by (e.g. never left the water): a penalty, so
             # the optimiser steps back instead of the fit failing
-            failed.append(tuple(float(v) for v in x))
-            return np.full(n_residuals, FAILED_RESIDUAL)
+            self.failed.append(tuple(float(v) for v in x))
+            return np.full(self.size, FAILED_RESIDUAL)
 
-    def summary(x: np.ndarray) -> dict[str, Any]:
-        sims = run_all(x)
-        per = [_residuals(t, s) for t, s in zip(targets, sims, strict=True)]
+    def summary(self, x: np.ndarray) -> dict[str, Any]:
+        """``rms``, ``cost`` and per-channel RMS (in the channels' units) at ``x``."""
+        per = [_residuals(t, s) for t, s in zip(self.targets, self.sims(x), strict=True)]
         r = np.concatenate([p[0] for p in per])
         channels: dict[str, float] = {}
         for name in SCALES:
             vals = [
                 p[1][name] ** 2 * len(t.channels[name][0])
-                for p, t in zip(per, targets, strict=True)
+                for p, t in zip(per, self.targets, strict=True)
                 if name in p[1]
             ]
-            counts = [len(t.channels[name][0]) for t in targets if name in t.channels]
+            counts = [len(t.channels[name][0]) for t in self.targets if name in t.channels]
             if counts:
                 channels[name] = float(math.sqrt(sum(vals) / sum(counts)))
         return {"rms": float(np.sqrt(np.mean(r**2))), "cost": float(0.5 * np.sum(r**2)), "channels": channels}
 
-    before = summary(x0)
+
+def _solve(problem: _Problem, x0: np.ndarray, *, start: str, max_sim_runs: int) -> Any:
+    """:func:`scipy.optimize.least_squares` from ``x0`` (or the best grid point), within the budget."""
+    from scipy.optimize import least_squares
+
     x_start = x0
     if start == "grid":
-        x_start = _grid_start(x0, lambda x: float(np.sum(residuals(x) ** 2)))
+        x_start = _grid_start(x0, lambda x: float(np.sum(problem.residuals(x) ** 2)))
     lower = np.where(x0 > 0, 0.0, -np.inf)
     x_scale = np.where(x0 != 0, np.abs(x0), 1.0)
-    budget = max(0, max_sim_runs - runs["n"]) // len(protocols)
-    sol = least_squares(
-        residuals,
+    budget = max(0, max_sim_runs - problem.sims.runs) // len(problem.sims.protocols)
+    return least_squares(
+        problem.residuals,
         x_start,
         jac="2-point",
         diff_step=DIFF_STEP,
@@ -447,10 +549,22 @@ def fit_trials(
         method="trf",
         max_nfev=max(2, budget // (len(x0) + 1)),
     )
-    x = sol.x
-    r = sol.fun
-    jac = sol.jac
-    m, p = len(r), len(x)
+
+
+def _uncertainty(
+    sol: Any, targets: list[_Target]
+) -> tuple[np.ndarray, np.ndarray, float, list[dict[str, float]], float]:
+    """Standard errors from the Jacobian: ``(stderr_iid, stderr, variance_factor, lag1, t_quantile)``.
+
+    ``stderr`` is ``stderr_iid`` inflated for the residuals' lag-1 correlation
+    (:func:`_residual_correlation`); ``t_quantile`` is Student's t at
+    :data:`CI_LEVEL` for the degrees of freedom left after the parameters and
+    one x offset per trial.
+    """
+    from scipy.stats import t as student_t
+
+    r, jac = sol.fun, sol.jac
+    m, p = len(r), len(sol.x)
     nuisance = sum("x_mm" in t.channels for t in targets)  # one x origin per trial
     dof = max(m - p - nuisance, 1)
     s2 = float(np.sum(r**2) / dof)
@@ -461,42 +575,16 @@ def fit_trials(
         stderr_iid = np.full(p, np.inf)
     lag1, factor = _residual_correlation(r, targets)
     stderr = stderr_iid * math.sqrt(factor)
-    tq = float(student_t.ppf(0.5 + CI_LEVEL / 2, dof))
-    after = summary(x)
+    return stderr_iid, stderr, factor, lag1, float(student_t.ppf(0.5 + CI_LEVEL / 2, dof))
 
+
+def _fitted_robot_data(robot_path: str | Path | None, values: dict[str, Any]) -> dict[str, Any]:
+    """The robot config as parsed TOML with the fixed overrides and the fitted values set."""
     data = read_toml(Path(robot_path) if robot_path else DEFAULT_ROBOT)
-    for key, value in {**overrides, **dict(zip(keys, (float(v) for v in x), strict=True))}.items():
+    for key, value in values.items():
         set_dotted(data, key, value, origin="fit", param=None)
     data.pop("source", None)
-    sims_after = run_all(x)
-    alignments = [
-        align(t.side, s, event="auto", protocol=t.protocol) for t, s in zip(targets, sims_after, strict=True)
-    ]
-    return FitResult(
-        trials=sides,
-        names=names,
-        keys=keys,
-        initial=x0,
-        values=x,
-        stderr=stderr,
-        ci_low=x - tq * stderr,
-        ci_high=x + tq * stderr,
-        stderr_iid=stderr_iid,
-        variance_factor=factor,
-        lag1=lag1,
-        residual_before=before,
-        residual_after=after,
-        samples=m,
-        sim_runs=runs["n"],
-        converged=bool(sol.status > 0),
-        message=str(sol.message)
-        + (f"; {len(failed)} runs could not be aligned (penalised)" if failed else ""),
-        robot_source=str(base_robot.source),
-        robot_data=data,
-        sims_before=sims0,
-        sims_after=sims_after,
-        alignments=alignments,
-    )
+    return data
 
 
 def _residual_correlation(r: np.ndarray, targets: list[_Target]) -> tuple[list[dict[str, float]], float]:
