@@ -269,7 +269,6 @@ FLAG_WORDING_PENDING = {
     "trackkit/vision/calibrate.py",
     "trackkit/vision/sequence.py",
     "trackkit/vision/source.py",
-    "trackkit/vision/track.py",
 }
 _FLAG = re.compile(r"(?<![\w-])--[a-z][a-z-]*")
 

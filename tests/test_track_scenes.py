@@ -45,7 +45,8 @@ def test_thirty_scenes_side_and_top(outcomes):
     assert len(outcomes) == N_SCENES
     assert {s.view for s, _, _ in outcomes} == {"side", "top"}
     for _, result, err in outcomes:
-        assert result is not None or "expected a target to track" in err
+        nothing = ("expected a target to track", "expected a region of about the robot's size")
+        assert result is not None or any(text in err for text in nothing)
 
 
 def test_no_wrong_lock_is_flagged_ok(outcomes):

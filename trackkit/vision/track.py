@@ -172,9 +172,9 @@ def parse_init(text: str | None) -> tuple[float, float, int | None] | None:
         x, y = (float(v) for v in point.split(","))
         k = int(frame) if frame else None
     except ValueError:
-        raise InputError(f"--init: expected X,Y or X,Y@FRAME (pixels, frame index), found {text!r}") from None
+        raise InputError(f"init: expected X,Y or X,Y@FRAME (pixels, frame index), found {text!r}") from None
     if k is not None and k < 0:
-        raise InputError(f"--init: expected a frame index >= 0, found {k}")
+        raise InputError(f"init: expected a frame index >= 0, found {k}")
     return x, y, k
 
 
@@ -214,7 +214,7 @@ def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
     except ValueError:
         vals = ()
     if len(vals) != 4:
-        raise InputError(f"--roi: expected four numbers X0,Y0,X1,Y1, found {text!r}")
+        raise InputError(f"roi: expected four numbers X0,Y0,X1,Y1, found {text!r}")
     return vals  # type: ignore[return-value]
 
 
@@ -1216,6 +1216,12 @@ class Tracker:
             frame_ids.append(k)
         if not frame_ids:
             raise InputError(f"{path}: expected frames in the selected range, found none")
+        if not self.tracks and self.model is not None:
+            raise InputError(
+                f"{path}: expected a region of about the robot's size ({self.model.area_px2:.0f} px² at "
+                f"{self.scale:g} px/mm), found none in {len(frame_ids)} frames: check the scale and view, "
+                "or track it as target blob"
+            )
         chain = self.best_chain()
         if opt.init is not None and _seeded(self.tracks, opt.init, opt.start) is None:
             x, y, k = opt.init
