@@ -1044,10 +1044,17 @@ class Tracker:
                 best, best_in = fp, n_in
         if n - best_in <= max(2, 0.005 * n) or best_in < 0.5 * n:
             return None  # nothing to cut, or the pose is too far off for the footprint to help
-        labels = seg.labels.copy()
-        crop = labels[by : by + bh, bx : bx + bw]
-        crop[region & ~best] = 0
-        return dataclasses.replace(seg, labels=labels)
+        # a copy of the region's box (plus the band measure() looks at), not of the whole window
+        H, W = seg.labels.shape
+        pad = 12
+        cx0, cy0, cx1, cy1 = max(bx - pad, 0), max(by - pad, 0), min(bx + bw + pad, W), min(by + bh + pad, H)
+        labels = seg.labels[cy0:cy1, cx0:cx1].copy()
+        labels[by - cy0 : by - cy0 + bh, bx - cx0 : bx - cx0 + bw][region & ~best] = 0
+        stats = seg.stats.copy()
+        stats[lab, 0], stats[lab, 1] = bx - cx0, by - cy0
+        return dataclasses.replace(
+            seg, x0=seg.x0 + cx0, y0=seg.y0 + cy0, D=seg.D[cy0:cy1, cx0:cx1], labels=labels, stats=stats
+        )
 
     def plausible(self, cand: Candidate) -> bool:
         """Whether a candidate may start a tracklet: with a known shape, of about the robot's area."""
