@@ -3,7 +3,8 @@
 What is asserted is what holds today (issue #10): no frame more than half a body
 length off is flagged ``ok``, and a run whose verdict is ``ok`` is within a tenth
 of a body length (median over its ok frames). The 0.5 px median / 1.5 px p95
-targets do not hold on these scenes yet (see ``python benchmarks/track_scorecard.py``).
+targets do not hold on most of these scenes yet (see ``python benchmarks/track_scorecard.py``
+and ``benchmarks/results/track_scorecard_after_trkcore.md``: 2 of 60 scenes).
 """
 
 from __future__ import annotations
