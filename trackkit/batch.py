@@ -59,7 +59,7 @@ import math
 import os
 import re
 import signal
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -428,7 +428,7 @@ def _joined(path: str) -> list[str]:
     return [path] if Path(path).exists() or "+" not in path else [p for p in path.split("+") if p]
 
 
-def job_hash(kind: str, params: dict[str, Any], files: tuple[str, ...], reads: list[Path] = ()) -> str:
+def job_hash(kind: str, params: dict[str, Any], files: tuple[str, ...], reads: Sequence[Path] = ()) -> str:
     """SHA-256 of a job's kind, parameters and the contents of its input files.
 
     File parameters enter by content, not by path; a bundled protocol name enters

@@ -350,7 +350,9 @@ class Firmware:
     0.0
     """
 
-    def __init__(self, robot: Robot, *, tilt_gate_deg: float | None | str = "config", bias_deg_s=0.0):
+    def __init__(
+        self, robot: Robot, *, tilt_gate_deg: float | None | Literal["config"] = "config", bias_deg_s=0.0
+    ):
         self.imu = ImuMap.from_robot(robot)
         self.filter = FilterConfig.from_robot(robot, tilt_gate_deg=tilt_gate_deg)
         self.pid = PidConfig.from_robot(robot)
@@ -577,7 +579,7 @@ def run_firmware(
     motors: np.ndarray | None = None,
     limits: np.ndarray | str = "swim",
     idle: np.ndarray | None = None,
-    tilt_gate_deg: float | None | str = "config",
+    tilt_gate_deg: float | None | Literal["config"] = "config",
 ) -> FilterTrace:
     """Filter, PID and mixer over a whole log: what :class:`Firmware` gives step by step.
 

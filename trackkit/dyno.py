@@ -298,7 +298,7 @@ def fit_calibration(
         repeat_g = float(np.median(spread[known])) / abs(slope) if known.any() else 0.0
         span_g = float(masses.max() - masses.min())
         scale_g = max(1.4826 * float(np.median(np.abs(resid_g))), repeat_g, 1e-3 * span_g)
-        for i in np.flatnonzero(np.abs(resid_g) > flag_sigma * scale_g):
+        for i in np.flatnonzero(np.abs(resid_g) > flag_sigma * scale_g).tolist():
             flags[i] = True
             reasons[i] = f"residual {resid_g[i]:+.3g} g > {flag_sigma:g} x robust scale {scale_g:.3g} g"
         noise = np.where(known, spread, scale_g * abs(slope))
@@ -420,8 +420,8 @@ def find_pulses(
     if not on.any():
         return [], source
     edges = np.diff(on.astype(np.int8))
-    starts = list(np.flatnonzero(edges == 1) + 1)
-    ends = list(np.flatnonzero(edges == -1) + 1)
+    starts = (np.flatnonzero(edges == 1) + 1).tolist()
+    ends = (np.flatnonzero(edges == -1) + 1).tolist()
     if on[0]:
         starts.insert(0, 0)
     if on[-1]:
@@ -569,7 +569,7 @@ def analyse_log(
         if s1 <= s0:
             warnings.append(f"pulse {i + 1} at {t_on:.2f} s: shorter than settle_s + tail_s, skipped")
             continue
-        windows = []
+        windows: list[Window | None] = []
         b1 = t_on - settings.rest_guard_s
         b0 = max(b1 - settings.rest_window_s, prev_off + settings.spin_down_s, t[0])
         a0 = t_off + settings.spin_down_s
@@ -590,7 +590,8 @@ def analyse_log(
             slope = (after.value - before.value) / (after.centre_s - before.centre_s)
             baseline = before.value + slope * (seg_t - before.centre_s)
         else:
-            only = before or after
+            only = before if before is not None else after
+            assert only is not None  # a pulse with neither window was skipped above
             baseline = np.full(len(seg_t), only.value)
             warnings.append(f"pulse {i + 1} at {t_on:.2f} s: one rest window only, constant baseline")
         thrust, thrust_sd, n_thrust = robust_mean(load_gf[a:b] - baseline, clip_sigma=clip)

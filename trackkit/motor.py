@@ -115,14 +115,15 @@ class DCMotor:
     @classmethod
     def from_config(cls, motor: Any, *, switch_resistance_ohm: float = 0.0) -> DCMotor:
         """From a robot ``[motor]`` (``kt_mNm_per_a``, ``winding_resistance_ohm``, ``no_load_current_a``)."""
-        values = [getattr(motor, k, None) for k in ("kt_mNm_per_a", "winding_resistance_ohm")]
-        if any(v is None for v in values):
+        kt_mnm_per_a = getattr(motor, "kt_mNm_per_a", None)
+        resistance_ohm = getattr(motor, "winding_resistance_ohm", None)
+        if kt_mnm_per_a is None or resistance_ohm is None:
             raise InputError(
                 "robot [motor]: expected kt_mNm_per_a and winding_resistance_ohm (the electrical "
                 "model), found them missing"
             )
         i0 = getattr(motor, "no_load_current_a", None) or 0.0
-        return cls(values[0] / 1000.0, values[1] + switch_resistance_ohm, i0)
+        return cls(kt_mnm_per_a / 1000.0, resistance_ohm + switch_resistance_ohm, i0)
 
     @classmethod
     def nominal(cls, motor: Any) -> DCMotor:
@@ -724,7 +725,7 @@ class Bus:
                 break
         limit = supply.current_limit_a
         self.current_limited = limit is not None and load > limit
-        if self.current_limited:
+        if limit is not None and self.current_limited:
             for _ in range(self._max_iter):
                 load, dload = evaluate(v)
                 step = (load - limit) / dload if dload > 1e-9 else 0.0

@@ -18,9 +18,10 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
+from multiprocessing.connection import Connection
 from multiprocessing.connection import wait as wait_ready
 from multiprocessing.process import BaseProcess
-from typing import Any
+from typing import Any, cast
 
 from trackkit.errors import Interrupted
 
@@ -160,7 +161,7 @@ def run_isolated(
     [(0, True, 2), (1, True, 3)]
     """
     methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    ctx = multiprocessing.get_context("fork") if "fork" in methods else multiprocessing.get_context("spawn")
     queue = list(enumerate(args))
     running: dict[Any, tuple[int, BaseProcess]] = {}  # parent end of the pipe -> (index, process)
     try:
@@ -172,16 +173,17 @@ def run_isolated(
                 proc.start()
                 sender.close()  # the child holds the only write end: EOF when it dies
                 running[receiver] = (index, proc)
-            for receiver in wait_ready(list(running)):
-                index, proc = running.pop(receiver)
+            for ready in wait_ready(list(running)):
+                receiver = cast(Connection, ready)  # wait() returns some of the Connections it was given
+                index, done = running.pop(receiver)
                 try:
                     ok, value = receiver.recv()
                 except (EOFError, OSError):
                     ok, value = False, ("died", exit_description(None))
                 receiver.close()
-                proc.join()
+                done.join()
                 if not ok and value[0] == "died":
-                    value = ("died", exit_description(proc.exitcode))
+                    value = ("died", exit_description(done.exitcode))
                 yield index, ok, value
     finally:
         stop([proc for _, proc in running.values()])

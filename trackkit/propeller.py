@@ -444,7 +444,7 @@ def bollard_sweep(
     d_mm = np.asarray(diameter_mm, dtype=float)
     if np.any(~np.isfinite(d_mm)) or np.any(d_mm <= 0):
         raise InputError(f"propeller: expected positive diameters in mm, found {d_mm.tolist()!r}")
-    geometry = {"blades": blades, "pitch_ratio": pitch_ratio, "area_ratio": area_ratio}
+    geometry: dict[str, Any] = {"blades": blades, "pitch_ratio": pitch_ratio, "area_ratio": area_ratio}
     kt, kq = kt_kq(0.0, **geometry)
     n, kt_a, kq_a = _bollard_n(d_mm / 1000.0, float(kt), float(kq), q_stall, n0, rho_kg_m3)
     rn = reynolds_075r(diameter_mm=d_mm, rpm=n * 60.0, blades=blades, area_ratio=area_ratio)

@@ -267,6 +267,7 @@ def propose_axes(rec: ImuRecording, *, window_s: float = 0.5) -> dict[str, Any]:
             f"axes auto: no clear pitch motion to tell body x from y (best agreement {best_score:.2f}); "
             "check the proposed map"
         )
+    assert best is not None  # two candidates, each scored in [-1, 1]
     return {
         "axes": axes_text(best),
         "gravity_axis": ("-" if sign_z < 0 else "+") + "xyz"[k],
@@ -409,10 +410,7 @@ def attitude(
         text, source = "x,y,z", "default"
     m = parse_axes(text)
     body = body_inputs(rec, m)
-    if idle_s is not None:
-        idle = rec.t_s < idle_s
-    else:
-        idle = rec.idle
+    idle: np.ndarray | None = rec.t_s < idle_s if idle_s is not None else rec.idle
     tr = run_filter(rec.t_s, body, imu=BODY_IMU, cfg=cfg, idle=idle)
     norm_ok = np.abs(tr.f_norm_g - 1.0) <= cfg.accel_gate_g
     trace = pd.DataFrame(

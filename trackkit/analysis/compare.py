@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -221,7 +222,7 @@ def _sync_telemetry(side: Side) -> None:
     pairs to 0.15-1.3 sd (tests/test_compare.py).
     """
     tr, tel = side.track, side.telemetry
-    if "pitch_deg" not in tr.data.columns or "pitch_est_deg" not in tel.data.columns:
+    if tr is None or tel is None or "pitch_deg" not in tr.data.columns or "pitch_est_deg" not in tel.data:
         raise InputError(
             "expected pitch_deg in the track and pitch_est_deg in the log to sync their clocks, found "
             "them missing (turn the sync off for files that share a clock)",
@@ -535,7 +536,7 @@ def _first_sample(side: Side) -> float | None:
 
 
 #: Detectors per event, best first: (description, function of a side -> time or None).
-DETECTORS = {
+DETECTORS: dict[str, list[tuple[str, Callable[[Side], float | None]]]] = {
     "surface_up_crossing": [("z_mm crosses 0 upward (last crossing before the apex)", _surface_crossing)],
     "step": [
         ("first sample of phase PITCH_UP", lambda s: _phase_start(s, "PITCH_UP")),
@@ -673,9 +674,8 @@ def _x_at(trial: Trial, t_s: float) -> float:
 
 def _rmse_z_of_x(a: Side, b: Side, t_event_s: float) -> tuple[float | None, int, str | None]:
     ta_tr, tb_tr = a.track, b.track
-    for tr in (ta_tr, tb_tr):
-        if tr is None or "x_mm" not in tr.data.columns or "z_mm" not in tr.data.columns:
-            return None, 0, "needs x_mm and z_mm on both sides"
+    if ta_tr is None or tb_tr is None or not all({"x_mm", "z_mm"} <= set(tr.data) for tr in (ta_tr, tb_tr)):
+        return None, 0, "needs x_mm and z_mm on both sides"
     t0 = max(ta_tr.t_s[0], tb_tr.t_s[0])
     t1 = min(ta_tr.t_s[-1], tb_tr.t_s[-1])
     if t1 <= t0:
@@ -830,8 +830,10 @@ def metric_table(ma: dict[str, float | None], mb: dict[str, float | None]) -> di
     out = {}
     for key in list(dict.fromkeys([*ma, *mb])):
         a, b = ma.get(key), mb.get(key)
-        diff = None if a is None or b is None else b - a
-        pct = None if diff is None or a == 0 else 100.0 * diff / abs(a)
+        diff = pct = None
+        if a is not None and b is not None:
+            diff = b - a
+            pct = None if a == 0 else 100.0 * diff / abs(a)
         out[key] = {"a": a, "b": b, "diff": diff, "pct": pct}
     return out
 
@@ -919,9 +921,10 @@ def compare(
             robot = load_robot()
         body_length_mm = robot.body.length_mm
     if _has_metrics(side_a) and _has_metrics(side_b):
-        if protocol is None and (side_a.protocol or side_b.protocol):
+        named = side_a.protocol or side_b.protocol
+        if protocol is None and named:
             try:
-                protocol = load_protocol(side_a.protocol or side_b.protocol)
+                protocol = load_protocol(named)
             except InputError:
                 protocol = None
         opts = {"body_length_mm": body_length_mm, "event": alignment["event"], "protocol": protocol}

@@ -36,7 +36,7 @@ the gap (``e·dt`` over the gap's length), exact while ``ki = 0``.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -127,7 +127,7 @@ def replay(
     robot: Robot,
     *,
     protocol: Protocol | None = None,
-    tilt_gate_deg: float | None | str = "config",
+    tilt_gate_deg: float | None | Literal["config"] = "config",
     resync: bool = False,
 ) -> dict[str, Any]:
     """Re-run filter and PID over a telemetry trial and compare with the logged values.
@@ -168,7 +168,7 @@ def replay(
     imu = ImuMap.from_robot(robot)
     logged = trial.column("pitch_est_deg")
     gaps = log_gaps(t)
-    starts = [g["index"] for g in gaps] if resync else []
+    starts = [int(g["index"]) for g in gaps] if resync else []
     bounds = [0, *starts, len(t)]
     pitch, used = np.empty(len(t)), np.empty(len(t), dtype=bool)
     bias = 0.0

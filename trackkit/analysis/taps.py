@@ -240,7 +240,7 @@ def tap_response(
         exc.append(float(np.abs(seg - level).max()))
         _, back = band_times(seg_t, seg, level, band_deg)
         held = back is not None and seg_t[-1] - (seg_t[0] + back) >= hold_s - 1e-9
-        rec.append(float(back) if held else None)
+        rec.append(float(back) if held and back is not None else None)
     return {"rest_deg": rest, "rest_spread_deg": spread, "max_excursion_deg": exc, "recovery_s": rec}
 
 

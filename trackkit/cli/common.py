@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import glob
+import importlib
 import inspect
 import os
 import signal
@@ -208,14 +209,21 @@ def _internal(exc: BaseException) -> typer.Exit:
     return typer.Exit(code=1)
 
 
+def _click_exceptions() -> Any:
+    """The exceptions module of the Click that typer runs on."""
+    try:  # typer >= 0.24 carries its own copy of Click
+        return importlib.import_module("typer._click.exceptions")
+    except ImportError:  # pragma: no cover - older typer on the click package
+        return importlib.import_module("click.exceptions")
+
+
 class OneLineGroup(typer.core.TyperGroup):
     """The app's command group: Click's usage errors become one line on stderr, exit status 2."""
 
     def main(self, *args: Any, **kwargs: Any) -> Any:
-        try:  # typer >= 0.24 carries its own copy of Click
-            from typer._click import exceptions as click_exc
-        except ImportError:  # pragma: no cover - older typer on the click package
-            from click import exceptions as click_exc
+        click_exc = _click_exceptions()
+        # typer's copy of Click has no Abort of its own (typer.Abort is it); older Click has one
+        aborts = tuple({getattr(click_exc, "Abort", typer.Abort), typer.Abort})
 
         kwargs["standalone_mode"] = False
         try:
@@ -227,7 +235,7 @@ class OneLineGroup(typer.core.TyperGroup):
         except click_exc.ClickException as exc:
             typer.echo(f"error: {' '.join(exc.format_message().split())}", err=True)
             sys.exit(exc.exit_code)
-        except (click_exc.Abort, typer.Abort):
+        except aborts:
             typer.echo("interrupted by SIGINT: nothing was started", err=True)
             sys.exit(130)
         except KeyboardInterrupt as exc:  # outside a command (e.g. while parsing)

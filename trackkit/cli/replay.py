@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
@@ -45,6 +45,6 @@ def replay(
         raise InputError(f"--tilt-gate: expected a positive angle in deg, found {tilt_gate}")
     proto = load_protocol_option(protocol)
     rob, trials, names = load_logs(logs, robot)
-    gate = "config" if tilt_gate is None else tilt_gate
+    gate: float | Literal["config"] = "config" if tilt_gate is None else tilt_gate
     results = [run_replay(tr, rob, protocol=proto, tilt_gate_deg=gate, resync=resync) for tr in trials]
     emit("replay", trials, results, names, json=json, out=out)

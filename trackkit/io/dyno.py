@@ -62,6 +62,7 @@ import io
 import re
 import unicodedata
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -280,14 +281,14 @@ def tare_motor_off(data: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, object]]
             "steps": [],
             "warning": f"{why}: thrust and torque are as recorded (untared)",
         }
-    steps: list[dict[str, object]] = []
+    steps: list[dict[str, Any]] = []
     owner = np.zeros(len(data), dtype=int)  # index into starts of the step that tares each row
     owner[:] = np.clip(np.searchsorted(starts, np.arange(len(data)), side="right") - 1, 0, None)
     for s in starts.tolist():
         e = s
         while e + 1 < len(off) and off[e + 1]:
             e += 1
-        step: dict[str, object] = {"row": s, "rows": e - s + 1, "t_s": float(data["t_s"].iloc[s])}
+        step: dict[str, Any] = {"row": s, "rows": e - s + 1, "t_s": float(data["t_s"].iloc[s])}
         for c in present:
             step[c] = float(np.nanmedian(data[c].to_numpy(float)[s : e + 1]))
         steps.append(step)
@@ -298,7 +299,7 @@ def tare_motor_off(data: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, object]]
     return out, {"applied": True, "rule": rule, "steps": steps}
 
 
-def tare_text(tare: dict[str, object]) -> str:
+def tare_text(tare: dict[str, Any]) -> str:
     """One line for tables: the tare per motor-off step, or the warning.
 
     Examples
