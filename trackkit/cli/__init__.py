@@ -14,13 +14,12 @@ from typing import Any
 
 import typer
 
+from trackkit.cli import common
 from trackkit.quiet import quiet_process
 
 
 def build_app() -> typer.Typer:
     """Create the ``trackkit`` Typer app with every command module registered."""
-    from trackkit.cli import common
-
     quiet_process()  # the CLI owns the process: OpenCV's log and numpy's RuntimeWarnings off
     app = typer.Typer(
         name="trackkit",

@@ -8,6 +8,7 @@ import typer
 
 from trackkit.cli.common import JsonOpt, OutOpt, RobotOpt, command
 from trackkit.cli.telemetry_common import ProtocolOpt, emit, load_logs, load_protocol_option
+from trackkit.errors import InputError
 
 
 def register(app: typer.Typer) -> None:
@@ -39,7 +40,6 @@ def replay(
     differences (the yaw estimate is not logged: the rudder replay cannot resync).
     """
     from trackkit.analysis.replay import replay as run_replay
-    from trackkit.errors import InputError
 
     if tilt_gate is not None and not tilt_gate > 0:
         raise InputError(f"--tilt-gate: expected a positive angle in deg, found {tilt_gate}")

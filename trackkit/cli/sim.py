@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from trackkit.atomic import atomic_path, write_json
 from trackkit.cli.common import JsonOpt, OutOpt, QuietOpt, RobotOpt, command, parse_sets, print_json, progress
 from trackkit.errors import InputError
 
@@ -124,8 +125,6 @@ def _sweep(protocol, case, robot, sets, seed, spec, jobs, out, json, quiet) -> N
         pass
     if out is not None:
         import pandas as pd
-
-        from trackkit.atomic import atomic_path, write_json
 
         Path(out).mkdir(parents=True, exist_ok=True)
         with atomic_path(Path(out) / "sweep.csv") as tmp:

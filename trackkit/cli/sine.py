@@ -8,6 +8,7 @@ import typer
 
 from trackkit.cli.common import JsonOpt, OutOpt, RobotOpt, command
 from trackkit.cli.telemetry_common import ProtocolOpt, emit, load_logs, load_protocol_option
+from trackkit.errors import InputError
 
 
 def register(app: typer.Typer) -> None:
@@ -30,7 +31,6 @@ def sine(
     give a sweep table and figure.
     """
     from trackkit.analysis.sine import sine_metrics
-    from trackkit.errors import InputError
 
     if freq is not None and not freq > 0:
         raise InputError(f"--freq: expected a positive frequency in Hz, found {freq}")

@@ -9,6 +9,7 @@ import typer
 
 from trackkit.cli.common import JsonOpt, OutOpt, RobotOpt, command
 from trackkit.cli.telemetry_common import ProtocolOpt, emit, load_logs, load_protocol_option
+from trackkit.errors import InputError
 
 
 def register(app: typer.Typer) -> None:
@@ -41,7 +42,6 @@ def taps(
     ones (the others under "unscheduled"); definitions in "definitions".
     """
     from trackkit.analysis.taps import tap_metrics
-    from trackkit.errors import InputError
     from trackkit.io.telemetry import read_telemetry
 
     if not band > 0:
