@@ -338,6 +338,14 @@ def test_heavy_closure_sees_what_a_module_loads() -> None:
     assert _loads("trackkit.errors") == set()
 
 
+#: Modules that import the library lazily by design, and why.
+LAZY_BY_DESIGN = {
+    # the façade over every subsystem: each entry point imports its own on first use, so that
+    # tk.load_protocol does not load the dyno, fit and compare stacks (~0.2 s of module code)
+    "trackkit/api.py": "one subsystem per entry point",
+}
+
+
 def test_in_function_imports_are_for_heavy_packages() -> None:
     """A library function imports a package module lazily only if that loads a heavy package.
 
@@ -348,7 +356,7 @@ def test_in_function_imports_are_for_heavy_packages() -> None:
         where = i.where.split(":")[0]
         if not i.in_function or layer_of(i.importer) == len(LAYERS) - 1:
             continue
-        if where in LAZY_PENDING:
+        if where in LAZY_PENDING or where in LAZY_BY_DESIGN:
             continue
         if not _loads(i.target) - _loads(i.importer):
             light.append(f"{i.where}: {i.target} (loads nothing heavy the module has not already loaded)")

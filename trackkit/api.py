@@ -31,24 +31,15 @@ from pathlib import Path
 from typing import Any
 
 import trackkit as _package
-from trackkit import dyno
-from trackkit.analysis.compare import Side, load_side
-from trackkit.analysis.compare import compare as _compare
-from trackkit.analysis.step import step_metrics as _step_metrics
-from trackkit.analysis.taps import tap_metrics as _tap_metrics
 from trackkit.bundled import bundled_path
-from trackkit.config import Propeller, Protocol, Robot
+from trackkit.config import Protocol, Robot
 from trackkit.config import load_protocol as _load_protocol
 from trackkit.config import load_robot as _load_robot
 from trackkit.errors import InputError
-from trackkit.fitting import DEFAULT_PARAMS, fit_trials
-from trackkit.io.telemetry import read_telemetry as _read_telemetry
-from trackkit.io.telemetry import telemetry_trial
-from trackkit.propeller import bollard_point
 from trackkit.quiet import quiet
 from trackkit.trial import Trial
 from trackkit.trial import read_trial as _read_trial
-from trackkit.vision.track import TrackOptions, TrackResult, track_video
+from trackkit.vision.track import TrackResult
 
 #: Bundled sample folders (below ``datasets/``) and the suffixes their names may omit.
 SAMPLES = {
@@ -154,6 +145,7 @@ def read_telemetry(log: str | Path | Trial, *, robot: str | Path | Robot | None 
     """
     if isinstance(log, Trial):
         return log
+    from trackkit.io.telemetry import read_telemetry as _read_telemetry
 
     with quiet():
         return _read_telemetry(_path_or_sample(log, ("telemetry",), "telemetry log"), load_robot(robot))
@@ -197,6 +189,8 @@ def tap_metrics(
 
     See :func:`trackkit.analysis.taps.tap_metrics`.
     """
+    from trackkit.analysis.taps import tap_metrics as _tap_metrics
+
     trial = read_telemetry(log, robot=robot)
     base = read_telemetry(baseline, robot=robot) if baseline is not None else None
     with quiet():
@@ -205,6 +199,8 @@ def tap_metrics(
 
 def step_metrics(log: str | Path | Trial, *, robot: str | Path | Robot | None = None) -> dict[str, Any]:
     """Pitch-up step response of a telemetry log (:func:`trackkit.analysis.step.step_metrics`)."""
+    from trackkit.analysis.step import step_metrics as _step_metrics
+
     trial = read_telemetry(log, robot=robot)
     with quiet():
         return _step_metrics(trial)
@@ -215,6 +211,8 @@ def analyse_dyno(session: Any, *, robot: str | Path | Robot | None = None) -> An
 
     Returns :class:`trackkit.dyno.SessionResult` (``to_dict()`` is the JSON of ``trackkit dyno``).
     """
+    from trackkit import dyno
+
     rob = load_robot(robot)
     with quiet():
         if isinstance(session, dyno.Session):
@@ -247,6 +245,9 @@ def bseries(
     >>> round(bseries(blades=2, diameter_mm=20).rpm) > 0
     True
     """
+    from trackkit.config import Propeller
+    from trackkit.propeller import bollard_point
+
     motor = load_robot(robot).motor
     with quiet():
         prop = Propeller(blades, diameter_mm, pitch_ratio, area_ratio)
@@ -320,6 +321,7 @@ def simulate(
     """
     from sim2d.runner import simulate as _simulate
     from sim2d.sweep import split_overrides
+    from trackkit.io.telemetry import telemetry_trial
 
     robot_sets, protocol_sets = split_overrides(set or {})
     rob = load_robot(robot, overrides=robot_sets or None)
@@ -331,6 +333,8 @@ def simulate(
 
 
 def _side(item: Any, robot: Robot) -> Any:
+    from trackkit.analysis.compare import Side, load_side
+
     if isinstance(item, SimResult):
         return load_side([item.track, item.telemetry], robot=robot, sync=False)
     if isinstance(item, TrackResult):
@@ -349,6 +353,8 @@ def compare(a: Any, b: Any, *, event: str = "auto", robot: str | Path | Robot | 
     ``a`` and ``b`` are paths, Trials, :class:`SimResult`/:class:`TrackResult` objects or
     bundled sample names. Returns :class:`trackkit.analysis.compare.Comparison`.
     """
+    from trackkit.analysis.compare import compare as _compare
+
     rob = load_robot(robot)
     with quiet():
         return _compare(_side(a, rob), _side(b, rob), event=event, robot=rob)
@@ -369,6 +375,8 @@ def fit(
     so a loaded :class:`Robot` is refused. ``options`` go to
     :func:`trackkit.fitting.fit_trials`. Returns :class:`trackkit.fitting.FitResult`.
     """
+    from trackkit.fitting import DEFAULT_PARAMS, fit_trials
+
     if isinstance(robot, Robot):
         raise InputError(
             f"robot {robot.name!r}: expected a robot TOML path or None for fit (the fitted config is "
@@ -412,6 +420,8 @@ def track(
     TrackResult
         ``.trial``, ``.metrics`` and ``.quality``.
     """
+    from trackkit.vision.track import TrackOptions, track_video
+
     path = _path_or_sample(video, ("video",), "video")
     try:
         opts = TrackOptions(view=view, target=target, px_per_mm=px_per_mm, **options)
