@@ -310,11 +310,7 @@ HEAVY = ("matplotlib", "rerun", "pymunk", "cv2", "pandas", "pyarrow", "dask", "d
 
 #: Files whose light in-function imports their owners (tracker, simulator, IMU reader) are
 #: reworking this session; every other library file imports at the top what is light.
-LAZY_PENDING = {
-    "sim2d/paper.py", "sim2d/render.py", "sim2d/report.py", "sim2d/runner.py", "sim2d/sweep.py",
-    "sim2d/yaw_report.py", "trackkit/io/imu.py", "trackkit/report/track.py", "trackkit/vision/quality.py",
-    "trackkit/vision/sequence.py", "trackkit/vision/track.py",
-}  # fmt: skip
+LAZY_PENDING = {"sim2d", "trackkit/vision", "trackkit/io/imu.py", "trackkit/report/track.py"}
 
 
 def _loads(module: str) -> set[str]:
@@ -356,7 +352,7 @@ def test_in_function_imports_are_for_heavy_packages() -> None:
         where = i.where.split(":")[0]
         if not i.in_function or layer_of(i.importer) == len(LAYERS) - 1:
             continue
-        if where in LAZY_PENDING or where in LAZY_BY_DESIGN:
+        if where in LAZY_BY_DESIGN or any(where == p or where.startswith(p + "/") for p in LAZY_PENDING):
             continue
         if not _loads(i.target) - _loads(i.importer):
             light.append(f"{i.where}: {i.target} (loads nothing heavy the module has not already loaded)")

@@ -36,7 +36,7 @@ the gap (``e·dt`` over the gap's length), exact while ``ki = 0``.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -127,7 +127,7 @@ def replay(
     robot: Robot,
     *,
     protocol: Protocol | None = None,
-    tilt_gate_deg: float | None | Literal["config"] = "config",
+    tilt_gate_deg: float | None | str = "config",
     resync: bool = False,
 ) -> dict[str, Any]:
     """Re-run filter and PID over a telemetry trial and compare with the logged values.

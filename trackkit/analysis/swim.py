@@ -18,7 +18,6 @@ Definitions (also returned in ``definitions``):
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
@@ -78,7 +77,7 @@ def top_metrics(trial: Trial, *, body_length_mm: float, smoother: Smoother | Non
         course = np.degrees(np.unwrap(np.arctan2(vy, vx)))
         rate = smooth_series(t, course, smoother=sm, deriv=1)
         heading_from = "direction of travel (no heading_deg column)"
-    out: dict[str, Any] = dict.fromkeys(KEYS, math.nan)
+    out = dict.fromkeys(KEYS, math.nan)
     vmax = float(np.nanmax(speed))
     out["max_speed_bl_s"] = vmax * 1000.0 / bl
     if len(t) > 1 and t[-1] > t[0]:
