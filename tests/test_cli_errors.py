@@ -76,3 +76,9 @@ def test_library_message_keeps_its_parameter_name_and_survives_pickling():
     back = pickle.loads(pickle.dumps(exc))  # batch jobs raise it in worker processes
     assert (str(back), back.param, back.where) == (str(exc), "fps", "clip.mp4")
     assert cli_message(InputError("plain message"), {"fps": ["--fps"]}) == "plain message"
+
+
+def test_option_flags_survive_an_annotation_that_cannot_be_evaluated():
+    def cmd(x: NotDefinedAnywhere = 1, y: Annotated[int, typer.Option("--why")] = 2) -> None: ...  # noqa: F821
+
+    assert option_flags(cmd) == {}  # no flags known: the library's parameter names stay

@@ -122,7 +122,11 @@ def option_flags(func: Callable[..., Any]) -> dict[str, list[str]]:
     {'align': ['--align'], 'sync': ['--sync', '--no-sync']}
     """
     flags: dict[str, list[str]] = {}
-    for name, param in inspect.signature(func, eval_str=True).parameters.items():
+    try:
+        params = inspect.signature(func, eval_str=True).parameters
+    except (NameError, TypeError, SyntaxError):  # an annotation only a type checker can read
+        params = inspect.signature(func).parameters
+    for name, param in params.items():
         found = [*getattr(param.annotation, "__metadata__", ()), param.default]
         info = next((m for m in found if isinstance(m, typer.models.OptionInfo)), None)
         if info is None:
