@@ -57,7 +57,7 @@ def test_closed_form_sine_pitch_is_exact_and_every_definition_is_reported():
     assert s["samples"] == len(t) and s["axes"] == "x,y,z" and s["axes_agreement"] > 0.99
     assert s["pitch_deg_max"] == pytest.approx(15.0, abs=1e-3)
     assert set(tr.columns) <= set(COLUMNS) and set(DEFINITIONS) >= set(tr.columns) - {"t_s"} | {"rmse_deg"}
-    assert s["definitions"] == DEFINITIONS and s["warnings"] == []
+    assert s.definitions == DEFINITIONS and s["warnings"] == []
 
 
 def test_gates_and_bias_follow_their_definitions():

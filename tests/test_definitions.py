@@ -81,7 +81,7 @@ def test_step_reach_and_settling_are_the_band_crossings_of_the_continuous_respon
     assert m["reach_time_s"] == pytest.approx(reach, abs=1e-3)
     assert m["settling_time_s"] == pytest.approx(settle, abs=1e-3)
     assert m["settling_time_s"] > m["reach_time_s"]  # it overshoots out of the band again
-    assert set(m["definitions"]) >= {"reach_time_s", "settling_time_s"}
+    assert set(m.definitions) >= {"reach_time_s", "settling_time_s"}
 
 
 def test_step_reach_is_null_when_the_band_is_never_entered():

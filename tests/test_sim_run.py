@@ -56,7 +56,8 @@ def test_leap_phases_follow_the_events(leap):
 
 
 def test_metrics_have_the_side_view_keys(leap):
-    assert set(KEYS) <= set(leap.metrics) and "definitions" in leap.metrics
+    assert set(KEYS) <= set(leap.metrics) and "definitions" not in leap.metrics
+    assert "exit_speed_m_s" in leap.metrics.definitions  # attached by the writers
     assert leap.truth["top_apex_bl"] > leap.truth["ref_apex_bl"]
     assert leap.truth["ref_apex_bl"] == pytest.approx(leap.metrics["leap_height_bl"], rel=0.01)
 

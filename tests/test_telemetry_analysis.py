@@ -199,7 +199,7 @@ def test_replay_resync_restarts_after_dropped_packets(name):
 def test_replay_resync_changes_nothing_without_gaps():
     trial = read_telemetry(DATA / "taps_controlled.csv")
     a, b = replay(trial, load_robot()), replay(trial, load_robot(), resync=True)
-    assert a["gaps"] == b["gaps"] == [] and np.array_equal(a["trace"]["u"], b["trace"]["u"])
+    assert a["gaps"] == b["gaps"] == [] and np.array_equal(a.trace["u"], b.trace["u"])
 
 
 def test_replay_sees_a_firmware_change():

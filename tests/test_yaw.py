@@ -178,7 +178,7 @@ def test_replay_of_simulated_telemetry_reproduces_the_rudder_command(tmp_path):
     assert rep["rudder_max_diff_pct"] <= 0.006  # the log's 2-decimal rounding
     # the gyro-integrated yaw follows the simulated yaw (bias 0.2 deg/s over ~1 s, filter lag)
     # until re-entry, where the tail-first flip saturates the gyro (docs/sim2d.md, known limits)
-    est = rep["trace"]["yaw_est_deg"]
+    est = rep.trace["yaw_est_deg"]
     before = log.t_s < res.events["reentry_s"]
     assert np.abs(est - res.track.column("yaw_deg"))[before].max() < 1.0
     # stepwise firmware == whole-log replay, bit for bit

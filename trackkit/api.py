@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import trackkit as _package
 from trackkit.bundled import bundled_path
@@ -37,9 +37,16 @@ from trackkit.config import load_protocol as _load_protocol
 from trackkit.config import load_robot as _load_robot
 from trackkit.errors import InputError
 from trackkit.quiet import quiet
+from trackkit.results import with_definitions
 from trackkit.trial import Trial
 from trackkit.trial import read_trial as _read_trial
 from trackkit.vision.track import TrackResult
+
+if TYPE_CHECKING:
+    from trackkit.analysis.leap import SideMetrics
+    from trackkit.analysis.sine import SineMetrics
+    from trackkit.analysis.step import StepMetrics
+    from trackkit.analysis.taps import TapMetrics
 
 #: Bundled sample folders (below ``datasets/``) and the suffixes their names may omit.
 SAMPLES = {
@@ -162,7 +169,7 @@ def sine_metrics(
     freq_hz: float | None = None,
     protocol: str | Path | Protocol | None = None,
     robot: str | Path | Robot | None = None,
-) -> dict[str, Any]:
+) -> SineMetrics:
     """Sinusoidal pitch tracking of a telemetry log (:func:`trackkit.analysis.sine.sine_metrics`).
 
     Examples
@@ -184,7 +191,7 @@ def tap_metrics(
     band_deg: float = 1.0,
     protocol: str | Path | Protocol | None = None,
     robot: str | Path | Robot | None = None,
-) -> dict[str, Any]:
+) -> TapMetrics:
     """Tap rejection of a telemetry log, against an uncontrolled ``baseline`` if given.
 
     See :func:`trackkit.analysis.taps.tap_metrics`.
@@ -197,7 +204,7 @@ def tap_metrics(
         return _tap_metrics(trial, baseline=base, band_deg=band_deg, protocol=_protocol_or_none(protocol))
 
 
-def step_metrics(log: str | Path | Trial, *, robot: str | Path | Robot | None = None) -> dict[str, Any]:
+def step_metrics(log: str | Path | Trial, *, robot: str | Path | Robot | None = None) -> StepMetrics:
     """Pitch-up step response of a telemetry log (:func:`trackkit.analysis.step.step_metrics`)."""
     from trackkit.analysis.step import step_metrics as _step_metrics
 
@@ -265,8 +272,9 @@ class SimResult:
         The side-view track (``source="sim"``).
     telemetry : Trial
         The simulated 14-field log, decoded like a real one (``source="telemetry"``).
-    metrics : dict
-        The track's side metrics (``leap_height_bl``, ...).
+    metrics : SideMetrics
+        The track's side metrics (``leap_height_bl``, ...; read like a dict, definitions in
+        ``metrics.definitions``).
     events : dict
         Event times, phases, timeouts (see :class:`sim2d.runner.SimResult`).
     run : sim2d.runner.SimResult
@@ -275,7 +283,7 @@ class SimResult:
 
     track: Trial
     telemetry: Trial
-    metrics: dict[str, Any]
+    metrics: SideMetrics
     events: dict[str, Any]
     run: Any
 
@@ -283,7 +291,7 @@ class SimResult:
         """The JSON of ``trackkit sim --json``: protocol, metrics, events, truth."""
         return {
             "protocol": self.run.protocol.name,
-            "metrics": self.metrics,
+            "metrics": with_definitions(self.metrics),
             "events": self.events,
             "truth": self.run.truth,
         }

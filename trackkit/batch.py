@@ -66,6 +66,7 @@ from typing import Any
 
 from trackkit.atomic import write_json
 from trackkit.errors import InputError, Interrupted
+from trackkit.results import with_definitions
 
 STATUSES = ("ran", "cached", "failed", "cancelled")
 
@@ -147,7 +148,7 @@ def _run_sim(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
     robot, protocol = _load_configs(params)
     result = sim2d.simulate(protocol, robot, seed=int(params.get("seed", 0)))
     sim2d.write_outputs(result, job_dir, render=bool(params.get("render", False)))
-    return {k: v for k, v in result.metrics.items() if k != "definitions"}
+    return result.metrics.to_dict() if result.metrics is not None else {}
 
 
 def _run_compare(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
@@ -185,11 +186,6 @@ def _run_fit(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
     return result.table_row()
 
 
-def _scalars(results: dict[str, Any]) -> dict[str, Any]:
-    """Drop the ``definitions`` blocks (text) from an analysis result."""
-    return {k: v for k, v in results.items() if k != "definitions"}
-
-
 def _telemetry(params: dict[str, Any]):
     from trackkit.config import load_protocol, load_robot
     from trackkit.io.telemetry import read_telemetry
@@ -204,8 +200,8 @@ def _run_sine(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
 
     trial, protocol, _ = _telemetry(params)
     result = sine_metrics(trial, freq_hz=params.get("freq_hz"), protocol=protocol)
-    write_json(job_dir / "sine.json", result)
-    return _scalars(result)
+    write_json(job_dir / "sine.json", with_definitions(result))
+    return result.to_dict()
 
 
 def _run_taps(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
@@ -215,7 +211,7 @@ def _run_taps(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
     trial, protocol, robot = _telemetry(params)
     baseline = read_telemetry(params["baseline"], robot=robot) if params.get("baseline") else None
     result = tap_metrics(trial, baseline=baseline, band_deg=float(params["band_deg"]), protocol=protocol)
-    write_json(job_dir / "taps.json", result)
+    write_json(job_dir / "taps.json", with_definitions(result))
     keep = ("tap_times_s", "max_excursion_deg", "recovery_s", "band_deg", "reduction_factor")
     return {k: result[k] for k in keep if k in result}
 
@@ -225,8 +221,8 @@ def _run_step(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
 
     trial, _, _ = _telemetry(params)
     result = step_metrics(trial)
-    write_json(job_dir / "step.json", result)
-    return _scalars(result)
+    write_json(job_dir / "step.json", with_definitions(result))
+    return result.to_dict()
 
 
 def _run_dyno(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
@@ -269,7 +265,8 @@ def _run_track(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
     robot = load_robot(params.get("robot"))
     result = track_video(params["input"], options, robot)
     write_outputs(result, job_dir, robot=robot)  # the same files as `trackkit track --out`
-    return {**_scalars(result.metrics), "tracked_frames": result.info.get("frames_tracked")}
+    metrics = {k: v for k, v in result.metrics.items() if k != "definitions"}  # the tracker's dict
+    return {**metrics, "tracked_frames": result.info.get("frames_tracked")}
 
 
 _TELEMETRY_OPTS = {"robot": None, "protocol": None}

@@ -66,6 +66,7 @@ import pandas as pd
 from trackkit.control import FilterConfig, ImuMap, run_filter
 from trackkit.errors import InputError
 from trackkit.io.imu import ImuRecording
+from trackkit.results import Result, omit_none
 
 #: Body-frame float inputs: accelerometer in g and gyro in °/s, nose-up = -gy.
 BODY_IMU = ImuMap(1.0, 1.0, rate_index=4, rate_sign=-1, x_index=0, x_sign=1, z_index=2, z_sign=1)
@@ -98,11 +99,46 @@ DEFINITIONS: dict[str, str] = {
 }
 
 
+@dataclass(frozen=True, kw_only=True)
+class AttitudeSummary(Result):
+    """The JSON of ``trackkit attitude`` for one recording (definitions :data:`DEFINITIONS`).
+
+    ``axes_auto`` is there with ``axes="auto"``; ``rmse_deg``, ``rmse_samples``,
+    ``skip_s``, ``offset_deg`` and ``reference`` with a reference.
+    """
+
+    definitions = DEFINITIONS
+
+    file: str
+    samples: int
+    duration_s: float
+    rate_hz: float
+    gaps: int
+    axes: str
+    axes_source: str | None
+    axes_agreement: float
+    profile: str | None
+    units: Any
+    filter: dict[str, Any]
+    accel_rejected: int
+    accel_rejected_frac: float
+    f_norm_median_g: float
+    pitch_deg_min: float
+    pitch_deg_max: float
+    axes_auto: dict[str, Any] | None = omit_none()
+    rmse_deg: float | None = omit_none()
+    rmse_samples: int | None = omit_none()
+    skip_s: float | None = omit_none()
+    offset_deg: float | None = omit_none()
+    reference: dict[str, Any] | None = omit_none()
+    warnings: tuple[str, ...] = ()
+
+
 @dataclass(frozen=True)
 class AttitudeResult:
-    """What :func:`attitude` returns: a JSON-ready ``summary`` and the per-sample ``trace``."""
+    """What :func:`attitude` returns: the ``summary`` (JSON keys) and the per-sample ``trace``."""
 
-    summary: dict[str, Any]
+    summary: AttitudeSummary
     trace: pd.DataFrame
 
 
@@ -385,12 +421,12 @@ def attitude(
     Returns
     -------
     AttitudeResult
-        ``summary`` keys: ``file``, ``samples``, ``duration_s``, ``rate_hz``,
+        ``summary`` (:class:`AttitudeSummary`) keys: ``file``, ``samples``, ``duration_s``, ``rate_hz``,
         ``gaps``, ``axes``, ``axes_source``, ``axes_agreement``, ``profile``,
         ``units``, ``filter``, ``accel_rejected``, ``accel_rejected_frac``,
         ``f_norm_median_g``, ``pitch_deg_min``, ``pitch_deg_max``, and with a
         reference ``rmse_deg``, ``rmse_samples``, ``skip_s``, ``reference``;
-        ``warnings``, ``definitions``.
+        ``warnings``; the definitions are ``summary.definitions``.
     """
     cfg = cfg if cfg is not None else FilterConfig()
     warn: list[str] = []
@@ -494,15 +530,14 @@ def attitude(
                 "reference": info,
             }
         )
-    summary["warnings"] = warn
-    summary["definitions"] = dict(DEFINITIONS)
-    return AttitudeResult(summary, trace)
+    return AttitudeResult(AttitudeSummary(**summary, warnings=tuple(warn)), trace)
 
 
 __all__ = [
     "BODY_IMU",
     "DEFINITIONS",
     "AttitudeResult",
+    "AttitudeSummary",
     "attitude",
     "axes_text",
     "body_inputs",

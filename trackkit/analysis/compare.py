@@ -746,8 +746,8 @@ def side_metric_values(
     """The comparable metrics of one side.
 
     Recomputed with the same definitions for both sides: from the track
-    (:func:`trackkit.analysis.leap.side_metrics` for a side view, except for sine tracking,
-    :func:`trackkit.analysis.swim.top_metrics` for a top view) and, for sine
+    (:func:`trackkit.analysis.leap.leap_metrics` for a side view, except for sine tracking,
+    :func:`trackkit.analysis.swim.swim_metrics` for a top view) and, for sine
     tracking, pitch-ups and taps, from the telemetry
     (:func:`trackkit.analysis.sine.sine_metrics`,
     :func:`trackkit.analysis.step.step_metrics`, and from
@@ -790,13 +790,13 @@ def side_metric_values(
         if event == "sine":
             pass  # sine tracking (on the pivot, or swimming): the leap metrics mean nothing there
         elif {"x_mm", "z_mm", "pitch_deg"} <= set(cols):
-            from trackkit.analysis.leap import side_metrics
+            from trackkit.analysis.leap import leap_metrics
 
-            values.update(side_metrics(tr, body_length_mm=bl, waterline_z_mm=0.0))
+            values.update(leap_metrics(tr, body_length_mm=bl, waterline_z_mm=0.0))
         elif {"x_mm", "y_mm", "heading_deg"} <= set(cols):
-            from trackkit.analysis.swim import top_metrics
+            from trackkit.analysis.swim import swim_metrics
 
-            values.update(top_metrics(tr, body_length_mm=bl))
+            values.update(swim_metrics(tr, body_length_mm=bl))
     skip = set()
     if event == "sine":
         from trackkit.analysis.leap import KEYS as LEAP_KEYS

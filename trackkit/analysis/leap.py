@@ -58,11 +58,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from trackkit.analysis.kinematics import Smoother, kinematics, sample_rate_hz, smooth_series
 from trackkit.errors import InputError
+from trackkit.results import Result, not_json, with_definitions
 from trackkit.trial import Trial, require_columns
 
 KEYS = (
@@ -109,6 +111,43 @@ class Leap:
     z_apex_mm: float
     i0: int
     i1: int
+
+
+@dataclass(frozen=True)
+class SideMetrics(Result):
+    """What :func:`leap_metrics` returns: the keys :data:`KEYS` and :data:`FLIGHT_FIT_KEYS`.
+
+    ``definitions`` (:func:`definitions`) is worded from the settings the run
+    used (smoothers, water line, sample rate, flight-fit method), which are kept
+    as attributes outside the JSON.
+    """
+
+    leap_height_bl: float = math.nan
+    leap_length_bl: float = math.nan
+    exit_speed_m_s: float = math.nan
+    exit_angle_deg: float = math.nan
+    flight_time_s: float = math.nan
+    flight_g_m_s2: float = math.nan
+    max_speed_bl_s: float = math.nan
+    pitch_at_exit_deg: float = math.nan
+    flight_fit_method: str | None = None
+    flight_fit_samples: float = math.nan
+    flight_fit_start_s: float = math.nan
+    flight_fit_end_s: float = math.nan
+    flight_fit_rms_mm: float = math.nan
+    exit_window_ms: float = math.nan
+    smoother: Smoother = not_json(default_factory=Smoother)
+    exit_smoother: Smoother | None = not_json(default=None)
+    waterline_z_mm: float | None = not_json(default=0.0)
+    rate_hz: float | None = not_json(default=None)
+
+    @property
+    def definitions(self) -> dict[str, str]:  # type: ignore[override]
+        """How each metric was measured in this run (:func:`definitions`)."""
+        return definitions(
+            self.smoother, self.waterline_z_mm, exit_smoother=self.exit_smoother, rate_hz=self.rate_hz,
+            flight_method=self.flight_fit_method,
+        )  # fmt: skip
 
 
 def _cross(t: np.ndarray, z: np.ndarray, i: int, level: float) -> float:
@@ -346,7 +385,7 @@ def ballistic_stretch(
         _, a, b = min(options)
 
 
-def side_metrics(
+def leap_metrics(
     trial: Trial,
     *,
     body_length_mm: float,
@@ -354,8 +393,8 @@ def side_metrics(
     smoother: Smoother | None = None,
     outline_mm: np.ndarray | None = None,
     exit_window_ms: float = EXIT_WINDOW_MS,
-) -> dict:
-    """Leap metrics of a side-view trial; keys :data:`KEYS`, :data:`FLIGHT_FIT_KEYS` and ``definitions``.
+) -> SideMetrics:
+    """Leap metrics of a side-view trial: :class:`SideMetrics` (keys :data:`KEYS`, :data:`FLIGHT_FIT_KEYS`).
 
     Parameters
     ----------
@@ -385,7 +424,7 @@ def side_metrics(
     >>> tt = t - 0.1
     >>> z = 1000 * (vz * tt - 0.5 * g * tt**2)
     >>> tr = make_trial(pd.DataFrame({"t_s": t, "x_mm": 1000 * vx * t, "z_mm": z, "pitch_deg": 40.0 + 0 * t}))
-    >>> m = side_metrics(tr, body_length_mm=65.0)
+    >>> m = leap_metrics(tr, body_length_mm=65.0)
     >>> round(m["exit_speed_m_s"], 4), round(m["exit_angle_deg"], 2), round(m["flight_g_m_s2"], 3)
     (1.4422, 56.31, 9.81)
     >>> m["flight_fit_method"], m["exit_window_ms"]
@@ -401,13 +440,10 @@ def side_metrics(
     rate = sample_rate_hz(trial)
     exit_sm = Smoother.from_ms(exit_window_ms, rate, polyorder=sm.polyorder) if rate else sm
     xs, zs = kin["x_s_mm"].to_numpy(), kin["z_s_mm"].to_numpy()
-    out: dict = dict.fromkeys(KEYS, math.nan)
-    out.update(dict.fromkeys(FLIGHT_FIT_KEYS, math.nan))
-    out["flight_fit_method"] = None
+    out: dict[str, Any] = {}
     out["exit_window_ms"] = 1000.0 * exit_sm.window / rate if rate else math.nan
     out["max_speed_bl_s"] = float(np.nanmax(kin["speed_m_s"].to_numpy())) * 1000.0 / bl
     leap = find_leap(t, xs, zs, waterline_z_mm)
-    method = None
     if leap is not None:
         base = waterline_z_mm if waterline_z_mm is not None else float(zs[0])
         out["leap_height_bl"] = (leap.z_apex_mm - base) / bl
@@ -432,10 +468,16 @@ def side_metrics(
             )  # fmt: skip
         else:
             out.update(flight_fit_method=method, flight_fit_samples=0)
-    out["definitions"] = definitions(
-        sm, waterline_z_mm, exit_smoother=exit_sm, rate_hz=rate, flight_method=method
-    )
-    return out
+    return SideMetrics(**out, smoother=sm, exit_smoother=exit_sm, waterline_z_mm=waterline_z_mm, rate_hz=rate)
+
+
+def side_metrics(trial: Trial, **options: Any) -> dict[str, Any]:
+    """:func:`leap_metrics` as its JSON, with ``definitions``, in a dict the caller may edit.
+
+    The form the video tracker builds its ``metrics`` from; new code uses
+    :func:`leap_metrics` (options are the same).
+    """
+    return with_definitions(leap_metrics(trial, **options))
 
 
 def _measured_z(trial: Trial) -> np.ndarray:

@@ -36,6 +36,7 @@ the gap (``e·dt`` over the gap's length), exact while ``ki = 0``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -43,9 +44,35 @@ import numpy as np
 from trackkit.config import Protocol, Robot
 from trackkit.control import FilterConfig, ImuMap, PidConfig, is_idle, run_filter, run_pid, run_yaw
 from trackkit.io.telemetry import DROP_FACTOR
+from trackkit.results import Result, not_json
 from trackkit.trial import Trial
 
 RAW_COLUMNS = ("ax_counts", "ay_counts", "az_counts", "gx_counts", "gy_counts", "gz_counts")
+
+
+@dataclass(frozen=True)
+class ReplayResult(Result):
+    """What :func:`replay` returns: the JSON of ``trackkit replay`` and, as ``trace``, the replayed arrays.
+
+    ``trace`` (``t_s``, ``pitch_est_deg``, ``u``, ``accel_used``, ``yaw_est_deg``,
+    ``rudder_pct``) is an attribute, not part of the JSON.
+    """
+
+    samples: int
+    pitch_est_max_diff_deg: float
+    pitch_est_rms_diff_deg: float
+    u_max_diff: float
+    u_rms_diff: float
+    rudder_max_diff_pct: float
+    rudder_rms_diff_pct: float
+    accel_rejected: int
+    control_off_phases: tuple[str, ...]
+    tilt_gate_deg: float | None
+    gaps: tuple[dict[str, float], ...]
+    resync: bool
+    resync_samples: int
+    quality: dict[str, Any]
+    trace: dict[str, np.ndarray] = not_json(default_factory=dict)
 
 
 def control_flags(trial: Trial, protocol: Protocol | None = None) -> tuple[np.ndarray, list[str]]:
@@ -129,7 +156,7 @@ def replay(
     protocol: Protocol | None = None,
     tilt_gate_deg: float | None | str = "config",
     resync: bool = False,
-) -> dict[str, Any]:
+) -> ReplayResult:
     """Re-run filter and PID over a telemetry trial and compare with the logged values.
 
     Parameters
@@ -140,13 +167,13 @@ def replay(
 
     Returns
     -------
-    dict
+    ReplayResult
         ``samples``, ``pitch_est_max_diff_deg``, ``pitch_est_rms_diff_deg``,
         ``u_max_diff``, ``u_rms_diff``, ``rudder_max_diff_pct``, ``rudder_rms_diff_pct``
         (the yaw loop's signed PWM), ``accel_rejected`` (samples where the
         accelerometer was skipped), ``control_off_phases``, ``gaps``,
         ``resync`` and ``resync_samples``, ``quality`` and the replayed arrays
-        under ``trace`` (not JSON: drop it before printing).
+        as the attribute ``trace`` (not in the JSON).
 
     Examples
     --------
@@ -188,22 +215,22 @@ def replay(
     rud_on, yaw_ref = rudder_flags(trial, protocol)
     yaw = run_yaw(t, raw, robot, rudder=rud_on, idle=idle, yaw_ref_deg=yaw_ref)
     d_rud = (yaw.rudder_pct - trial.column("rudder_pct"))[keep]
-    return {
-        "samples": int(len(t)),
-        "pitch_est_max_diff_deg": float(np.max(np.abs(d_pitch))),
-        "pitch_est_rms_diff_deg": float(np.sqrt(np.mean(d_pitch**2))),
-        "u_max_diff": float(np.max(np.abs(d_u))),
-        "u_rms_diff": float(np.sqrt(np.mean(d_u**2))),
-        "rudder_max_diff_pct": float(np.max(np.abs(d_rud))),
-        "rudder_rms_diff_pct": float(np.sqrt(np.mean(d_rud**2))),
-        "accel_rejected": int((~used).sum()),
-        "control_off_phases": off_names,
-        "tilt_gate_deg": cfg.tilt_gate_deg,
-        "gaps": [{k: v for k, v in g.items() if k != "index"} for g in gaps],
-        "resync": bool(resync),
-        "resync_samples": len(starts),
-        "quality": trial.meta.extra.get("quality", {}),
-        "trace": {
+    return ReplayResult(
+        samples=int(len(t)),
+        pitch_est_max_diff_deg=float(np.max(np.abs(d_pitch))),
+        pitch_est_rms_diff_deg=float(np.sqrt(np.mean(d_pitch**2))),
+        u_max_diff=float(np.max(np.abs(d_u))),
+        u_rms_diff=float(np.sqrt(np.mean(d_u**2))),
+        rudder_max_diff_pct=float(np.max(np.abs(d_rud))),
+        rudder_rms_diff_pct=float(np.sqrt(np.mean(d_rud**2))),
+        accel_rejected=int((~used).sum()),
+        control_off_phases=tuple(off_names),
+        tilt_gate_deg=cfg.tilt_gate_deg,
+        gaps=tuple({k: v for k, v in g.items() if k != "index"} for g in gaps),
+        resync=bool(resync),
+        resync_samples=len(starts),
+        quality=trial.meta.extra.get("quality", {}),
+        trace={
             "t_s": t,
             "pitch_est_deg": pitch,
             "u": u,
@@ -211,7 +238,7 @@ def replay(
             "yaw_est_deg": yaw.yaw_est_deg,
             "rudder_pct": yaw.rudder_pct,
         },
-    }
+    )
 
 
-__all__ = ["RAW_COLUMNS", "control_flags", "log_gaps", "replay", "rudder_flags"]
+__all__ = ["RAW_COLUMNS", "ReplayResult", "control_flags", "log_gaps", "replay", "rudder_flags"]

@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
 from trackkit.config import Protocol
 from trackkit.errors import InputError
+from trackkit.results import Result
 from trackkit.trial import Trial
 
 DEFINITIONS = {
@@ -40,6 +40,24 @@ DEFINITIONS = {
     "rmse_pct": "rmse_deg as a percentage of amplitude_deg",
     "window": "first SINE sample + one commanded period, to the last SINE sample",
 }
+
+
+@dataclass(frozen=True)
+class SineMetrics(Result):
+    """What :func:`sine_metrics` returns (the JSON of ``trackkit sine``; definitions :data:`DEFINITIONS`)."""
+
+    definitions = DEFINITIONS
+
+    freq_hz: float
+    amplitude_deg: float
+    amplitude_ratio: float
+    phase_deg: float
+    rmse_deg: float
+    rmse_pct: float
+    freq_source: str
+    window_s: tuple[float, float]
+    samples: int
+    offset_deg: float
 
 
 @dataclass(frozen=True)
@@ -137,7 +155,7 @@ def protocol_freq_hz(protocol: Protocol | None) -> float | None:
 
 def sine_metrics(
     trial: Trial, *, freq_hz: float | None = None, protocol: Protocol | None = None
-) -> dict[str, Any]:
+) -> SineMetrics:
     """Sinusoidal-tracking metrics of a telemetry trial (issue-3 keys).
 
     Parameters
@@ -151,11 +169,11 @@ def sine_metrics(
 
     Returns
     -------
-    dict
+    SineMetrics
         ``freq_hz``, ``amplitude_deg``, ``amplitude_ratio``, ``phase_deg``,
         ``rmse_deg``, ``rmse_pct``, plus ``freq_source``, ``window_s``
         ([start, end]), ``samples``, ``offset_deg`` (estimate minus command
-        mean level) and ``definitions``.
+        mean level); the definitions are ``.definitions``.
     """
     t = trial.t_s
     est = trial.column("pitch_est_deg")
@@ -188,24 +206,24 @@ def sine_metrics(
         dphi = 180.0
     rmse = float(np.sqrt(np.mean((est[win] - ref[win]) ** 2)))
     amp = fr.amplitude
-    return {
-        "freq_hz": float(freq_hz),
-        "amplitude_deg": amp,
-        "amplitude_ratio": fe.amplitude / amp if amp > 0 else float("nan"),
-        "phase_deg": dphi,
-        "rmse_deg": rmse,
-        "rmse_pct": 100.0 * rmse / amp if amp > 0 else float("nan"),
-        "freq_source": source,
-        "window_s": [float(tw[0]), float(tw[-1])],
-        "samples": int(win.sum()),
-        "offset_deg": fe.c - fr.c,
-        "definitions": DEFINITIONS,
-    }
+    return SineMetrics(
+        freq_hz=float(freq_hz),
+        amplitude_deg=amp,
+        amplitude_ratio=fe.amplitude / amp if amp > 0 else float("nan"),
+        phase_deg=dphi,
+        rmse_deg=rmse,
+        rmse_pct=100.0 * rmse / amp if amp > 0 else float("nan"),
+        freq_source=source,
+        window_s=(float(tw[0]), float(tw[-1])),
+        samples=int(win.sum()),
+        offset_deg=fe.c - fr.c,
+    )
 
 
 __all__ = [
     "DEFINITIONS",
     "SineFit",
+    "SineMetrics",
     "fit_sine_3p",
     "fit_sine_4p",
     "protocol_freq_hz",

@@ -28,11 +28,12 @@ Definitions (issue 3, reach time and interpolated settling issue 13):
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from trackkit.errors import InputError
+from trackkit.results import Result
 from trackkit.trial import Trial
 
 DEFINITIONS = {
@@ -52,6 +53,23 @@ DEFINITIONS = {
 PRE_S = 0.3
 BAND = 0.05
 """Reach and settling band half-width, as a fraction of the step size."""
+
+
+@dataclass(frozen=True)
+class StepMetrics(Result):
+    """What :func:`step_metrics` returns (the JSON of ``trackkit step``; definitions :data:`DEFINITIONS`)."""
+
+    definitions = DEFINITIONS
+
+    target_deg: float
+    rise_time_s: float | None
+    reach_time_s: float | None
+    settling_time_s: float | None
+    overshoot_pct: float | None
+    step_instant_s: float
+    y0_deg: float
+    window_s: tuple[float, float]
+    peak_deg: float | None
 
 
 def _crossing(t: np.ndarray, y: np.ndarray, level: float, sign: float) -> float | None:
@@ -101,15 +119,15 @@ def band_times(
     return reach, settle
 
 
-def step_metrics(trial: Trial) -> dict[str, Any]:
+def step_metrics(trial: Trial) -> StepMetrics:
     """Pitch-up step metrics of a telemetry trial (issue-3 keys).
 
     Returns
     -------
-    dict
+    StepMetrics
         ``target_deg``, ``rise_time_s``, ``reach_time_s``, ``settling_time_s``, ``overshoot_pct``
-        plus ``step_instant_s``, ``y0_deg``, ``window_s``, ``peak_deg`` and
-        ``definitions``.
+        plus ``step_instant_s``, ``y0_deg``, ``window_s`` and ``peak_deg``; the definitions are
+        ``.definitions``.
 
     Examples
     --------
@@ -142,31 +160,32 @@ def step_metrics(trial: Trial) -> dict[str, Any]:
     k1 = k0 + int(leave[0]) if len(leave) else len(t)
     tw, yw = t[k0:k1], est[k0:k1]
     size = target - y0
-    result: dict[str, Any] = {
-        "target_deg": target,
-        "rise_time_s": None,
-        "reach_time_s": None,
-        "settling_time_s": None,
-        "overshoot_pct": None,
-        "step_instant_s": t0,
-        "y0_deg": y0,
-        "window_s": [t0, float(tw[-1])],
-        "peak_deg": None,
-        "definitions": DEFINITIONS,
-    }
+    result = StepMetrics(
+        target_deg=target,
+        rise_time_s=None,
+        reach_time_s=None,
+        settling_time_s=None,
+        overshoot_pct=None,
+        step_instant_s=t0,
+        y0_deg=y0,
+        window_s=(t0, float(tw[-1])),
+        peak_deg=None,
+    )
     if abs(size) <= 1e-9:
         return result
     sign = 1.0 if size > 0 else -1.0
     t10 = _crossing(tw, yw, y0 + 0.1 * size, sign)
     t90 = _crossing(tw, yw, y0 + 0.9 * size, sign)
-    if t10 is not None and t90 is not None:
-        result["rise_time_s"] = t90 - t10
-    result["reach_time_s"], result["settling_time_s"] = band_times(tw, yw, target, BAND * abs(size))
+    reach, settle = band_times(tw, yw, target, BAND * abs(size))
     peak = float(yw.max() if sign > 0 else yw.min())
-    result["peak_deg"] = peak
-    if t90 is not None:
-        result["overshoot_pct"] = max(0.0, 100.0 * (peak - target) / size)
-    return result
+    return replace(
+        result,
+        rise_time_s=t90 - t10 if t10 is not None and t90 is not None else None,
+        reach_time_s=reach,
+        settling_time_s=settle,
+        peak_deg=peak,
+        overshoot_pct=max(0.0, 100.0 * (peak - target) / size) if t90 is not None else None,
+    )
 
 
-__all__ = ["BAND", "DEFINITIONS", "band_times", "step_metrics"]
+__all__ = ["BAND", "DEFINITIONS", "StepMetrics", "band_times", "step_metrics"]

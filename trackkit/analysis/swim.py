@@ -18,11 +18,14 @@ Definitions (also returned in ``definitions``):
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from trackkit.analysis.kinematics import Smoother, kinematics, smooth_series
 from trackkit.errors import InputError
+from trackkit.results import Result, not_json, with_definitions
 from trackkit.trial import Trial, require_columns
 
 KEYS = ("max_speed_bl_s", "mean_speed_bl_s", "max_turn_rate_deg_s", "min_turn_radius_bl")
@@ -44,8 +47,29 @@ def definitions(smoother: Smoother, heading_from: str) -> dict[str, str]:
     }
 
 
-def top_metrics(trial: Trial, *, body_length_mm: float, smoother: Smoother | None = None) -> dict:
-    """Swimming metrics of a top-view trial; keys :data:`KEYS` plus ``definitions``.
+@dataclass(frozen=True)
+class TopMetrics(Result):
+    """What :func:`swim_metrics` returns: the keys :data:`KEYS`.
+
+    ``definitions`` (:func:`definitions`) is worded from the smoother and the
+    heading source the run used, kept as attributes outside the JSON.
+    """
+
+    max_speed_bl_s: float = math.nan
+    mean_speed_bl_s: float = math.nan
+    max_turn_rate_deg_s: float = math.nan
+    min_turn_radius_bl: float = math.nan
+    smoother: Smoother = not_json(default_factory=Smoother)
+    heading_from: str = not_json(default="body heading (heading_deg)")
+
+    @property
+    def definitions(self) -> dict[str, str]:  # type: ignore[override]
+        """How each metric was measured in this run (:func:`definitions`)."""
+        return definitions(self.smoother, self.heading_from)
+
+
+def swim_metrics(trial: Trial, *, body_length_mm: float, smoother: Smoother | None = None) -> TopMetrics:
+    """Swimming metrics of a top-view trial: :class:`TopMetrics` (keys :data:`KEYS`).
 
     Examples
     --------
@@ -55,7 +79,7 @@ def top_metrics(trial: Trial, *, body_length_mm: float, smoother: Smoother | Non
     >>> w = np.radians(90.0)                 # 90 deg/s on a 100 mm circle
     >>> df = pd.DataFrame({"t_s": t, "x_mm": 100 * np.cos(w * t), "y_mm": 100 * np.sin(w * t),
     ...                    "heading_deg": 90.0 + 90.0 * t})
-    >>> m = top_metrics(make_trial(df, view="top"), body_length_mm=50.0)
+    >>> m = swim_metrics(make_trial(df, view="top"), body_length_mm=50.0)
     >>> round(m["max_turn_rate_deg_s"], 6), round(m["min_turn_radius_bl"], 2), round(m["max_speed_bl_s"], 4)
     (90.0, 2.0, 3.1416)
     """
@@ -77,7 +101,7 @@ def top_metrics(trial: Trial, *, body_length_mm: float, smoother: Smoother | Non
         course = np.degrees(np.unwrap(np.arctan2(vy, vx)))
         rate = smooth_series(t, course, smoother=sm, deriv=1)
         heading_from = "direction of travel (no heading_deg column)"
-    out = dict.fromkeys(KEYS, math.nan)
+    out: dict[str, Any] = {}
     vmax = float(np.nanmax(speed))
     out["max_speed_bl_s"] = vmax * 1000.0 / bl
     if len(t) > 1 and t[-1] > t[0]:
@@ -89,5 +113,13 @@ def top_metrics(trial: Trial, *, body_length_mm: float, smoother: Smoother | Non
         radius_m = np.where(moving & (cross > 0), speed**3 / cross, np.inf)
     if np.isfinite(radius_m).any():
         out["min_turn_radius_bl"] = float(np.min(radius_m)) * 1000.0 / bl
-    out["definitions"] = definitions(sm, heading_from)
-    return out
+    return TopMetrics(**out, smoother=sm, heading_from=heading_from)
+
+
+def top_metrics(trial: Trial, **options: Any) -> dict[str, Any]:
+    """:func:`swim_metrics` as its JSON, with ``definitions``, in a dict the caller may edit.
+
+    The form the video tracker builds its ``metrics`` from; new code uses
+    :func:`swim_metrics` (options are the same).
+    """
+    return with_definitions(swim_metrics(trial, **options))

@@ -56,6 +56,7 @@ Definitions (issue 3):
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -63,6 +64,7 @@ import numpy as np
 from trackkit.analysis.step import band_times
 from trackkit.config import Protocol
 from trackkit.errors import InputError
+from trackkit.results import Result, omit_none
 from trackkit.trial import Trial
 
 REST_S = 0.1
@@ -85,6 +87,67 @@ DEFINITIONS = {
     "outside, null otherwise",
     "reduction_factor": "baseline's largest counted max_excursion_deg / this log's largest",
 }
+
+
+@dataclass(frozen=True)
+class TapSet(Result):
+    """Per-tap figures, one list entry per tap (the module docstring's definitions)."""
+
+    tap_times_s: tuple[float, ...]
+    rest_deg: tuple[float, ...]
+    rest_spread_deg: tuple[float, ...]
+    max_excursion_deg: tuple[float, ...]
+    recovery_s: tuple[float | None, ...]
+
+    def select(self, keep: list[bool]) -> TapSet:
+        """The taps where ``keep`` is True."""
+        return TapSet(*(tuple(v for v, k in zip(vals, keep, strict=True) if k) for vals in self.values()))
+
+
+@dataclass(frozen=True)
+class TapSchedule(Result):
+    """The detected taps against the protocol's plan (``schedule`` in the JSON)."""
+
+    planned_s: tuple[float, ...]
+    offsets_s: tuple[float | None, ...]
+    unscheduled_s: tuple[float, ...]
+    missed_s: tuple[float, ...]
+    all_matched: bool
+
+
+@dataclass(frozen=True)
+class TapDetection(Result):
+    """Largest rate jump of every detected tap and the detection threshold (``detection``)."""
+
+    jump_deg_s: tuple[float, ...]
+    threshold_deg_s: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class TapMetrics(Result):
+    """What :func:`tap_metrics` returns (the JSON of ``trackkit taps``; definitions :data:`DEFINITIONS`).
+
+    The counted taps' per-tap lists come first (as :class:`TapSet`); ``schedule``
+    and ``unscheduled`` are there with a protocol, ``baseline`` (the uncontrolled
+    run's own metrics) and ``reduction_factor`` with a baseline.
+    """
+
+    definitions = DEFINITIONS
+
+    tap_times_s: tuple[float, ...]
+    rest_deg: tuple[float, ...]
+    rest_spread_deg: tuple[float, ...]
+    max_excursion_deg: tuple[float, ...]
+    recovery_s: tuple[float | None, ...]
+    band_deg: float
+    hold_s: float
+    rest_s: float
+    schedule: TapSchedule | None = omit_none()
+    detection: TapDetection
+    unscheduled: TapSet | None = omit_none()
+    baseline: TapMetrics | None = omit_none()
+    reduction_factor: float | None = omit_none()
+    warnings: tuple[str, ...] = ()
 
 
 def rate_jumps(trial: Trial) -> np.ndarray:
@@ -254,7 +317,7 @@ def tap_metrics(
     match_s: float = 0.1,
     hold_s: float = HOLD_S,
     rest_s: float = REST_S,
-) -> dict[str, Any]:
+) -> TapMetrics:
     """Tap-rejection metrics of a telemetry trial (issue-3 keys, issue-13 definitions).
 
     Parameters
@@ -275,12 +338,13 @@ def tap_metrics(
 
     Returns
     -------
-    dict
+    TapMetrics
         ``tap_times_s``, ``rest_deg``, ``max_excursion_deg``, ``recovery_s``
         (lists, one per counted tap), ``band_deg``, ``hold_s``, ``rest_s``,
         ``rest_spread_deg``, ``detection`` details, ``schedule`` and
         ``unscheduled`` (with a protocol), ``reduction_factor`` and ``baseline``
-        (with a baseline), ``warnings`` (taps not at rest before), ``definitions``.
+        (with a baseline), ``warnings`` (taps not at rest before); the
+        definitions are ``.definitions``.
     """
     if band_deg <= 0:
         raise InputError(f"--band: expected a positive band in degrees, found {band_deg}")
@@ -294,8 +358,9 @@ def tap_metrics(
         )
     resp = tap_response(trial, det["tap_index"], band_deg=band_deg, hold_s=hold_s, rest_s=rest_s)
     found = det["tap_times_s"]
+    every = TapSet(tuple(found), *(tuple(resp[k]) for k in TapSet.__dataclass_fields__ if k != "tap_times_s"))
     counted = [True] * len(found)
-    result: dict[str, Any] = {"band_deg": band_deg, "hold_s": hold_s, "rest_s": rest_s}
+    schedule = None
     if protocol is not None:
         planned = scheduled_taps_s(trial, protocol)
         offsets = [min((d - p for p in planned), key=abs) if planned else None for d in found]
@@ -307,45 +372,55 @@ def tap_metrics(
                 f"{trial.origin}: expected taps within {match_s:g} s of the protocol's schedule "
                 f"({plan} s), found taps only at {shown} s"
             )
-        unscheduled = [d for d, c in zip(found, counted, strict=True) if not c]
-        missed = [p for p in planned if not any(abs(d - p) <= match_s for d in found)]
-        result["schedule"] = {
-            "planned_s": planned,
-            "offsets_s": offsets,
-            "unscheduled_s": unscheduled,
-            "missed_s": missed,
-            "all_matched": bool(planned) and not unscheduled and not missed and len(planned) == len(found),
-        }
-    per_tap = {"tap_times_s": found, **resp}
-    pick = {k: [v for v, c in zip(vals, counted, strict=True) if c] for k, vals in per_tap.items()}
-    result = {**pick, **result, "detection": {k: det[k] for k in ("jump_deg_s", "threshold_deg_s")}}
-    if protocol is not None:
-        result["unscheduled"] = {
-            k: [v for v, c in zip(vals, counted, strict=True) if not c] for k, vals in per_tap.items()
-        }
+        unscheduled = tuple(d for d, c in zip(found, counted, strict=True) if not c)
+        missed = tuple(p for p in planned if not any(abs(d - p) <= match_s for d in found))
+        schedule = TapSchedule(
+            planned_s=tuple(planned),
+            offsets_s=tuple(offsets),
+            unscheduled_s=unscheduled,
+            missed_s=missed,
+            all_matched=bool(planned) and not unscheduled and not missed and len(planned) == len(found),
+        )
+    pick = every.select(counted)
+    base, reduction = None, None
     if baseline is not None:
         base = tap_metrics(
             baseline, band_deg=band_deg, protocol=protocol, min_jump_deg_s=min_jump_deg_s,
             match_s=match_s, hold_s=hold_s, rest_s=rest_s,
         )  # fmt: skip
-        base.pop("definitions", None)
-        result["baseline"] = base
-        ours = max(result["max_excursion_deg"], default=float("nan"))
-        theirs = max(base["max_excursion_deg"], default=float("nan"))
-        result["reduction_factor"] = theirs / ours if ours > 0 else float("nan")
-    moving = [
+        ours = max(pick.max_excursion_deg, default=float("nan"))
+        theirs = max(base.max_excursion_deg, default=float("nan"))
+        reduction = theirs / ours if ours > 0 else float("nan")
+    moving = tuple(
         f"tap at {t:.3f} s: pitch moved {d:.2f} deg over the {rest_s:g} s before it (more than the "
         f"{band_deg:g} deg band): not at rest, its excursion and recovery are relative to a moving start"
-        for t, d in zip(result["tap_times_s"], result["rest_spread_deg"], strict=True)
+        for t, d in zip(pick.tap_times_s, pick.rest_spread_deg, strict=True)
         if d > band_deg
-    ]
-    result["warnings"] = moving
-    result["definitions"] = DEFINITIONS
-    return result
+    )
+    return TapMetrics(
+        tap_times_s=pick.tap_times_s,
+        rest_deg=pick.rest_deg,
+        rest_spread_deg=pick.rest_spread_deg,
+        max_excursion_deg=pick.max_excursion_deg,
+        recovery_s=pick.recovery_s,
+        band_deg=band_deg,
+        hold_s=hold_s,
+        rest_s=rest_s,
+        schedule=schedule,
+        detection=TapDetection(tuple(det["jump_deg_s"]), det["threshold_deg_s"]),
+        unscheduled=every.select([not c for c in counted]) if protocol is not None else None,
+        baseline=base,
+        reduction_factor=reduction,
+        warnings=moving,
+    )
 
 
 __all__ = [
     "DEFINITIONS",
+    "TapDetection",
+    "TapMetrics",
+    "TapSchedule",
+    "TapSet",
     "detect_taps",
     "rate_jumps",
     "scheduled_taps_s",

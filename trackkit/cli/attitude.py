@@ -92,6 +92,7 @@ def attitude(
     from trackkit.io.imu import load_profile, profile_from_options, read_imu
     from trackkit.report.attitude import summary_rows, write_attitude
     from trackkit.report.tables import text_table
+    from trackkit.results import with_definitions
 
     if tilt_gate is not None and not tilt_gate > 0:
         raise InputError(f"--tilt-gate: expected a positive angle in deg, found {tilt_gate}")
@@ -116,7 +117,7 @@ def attitude(
     for path in paths:
         rec = read_imu(path, profile=prof, robot=rob)
         res = run_attitude(rec, axes=axes, cfg=cfg, reference=reference, skip_s=skip_s, idle_s=idle_s)
-        summary = res.summary
+        summary = with_definitions(res.summary)  # the JSON, with the peers added below
         tracks = None
         if peers:
             from trackkit.analysis.attitude_peers import peer_table, run_peers

@@ -69,6 +69,7 @@ def sim(
             raise InputError("--sweep: expected no --render (one video per run is not written in sweeps)")
         return _sweep(protocol, case, robot, sets, seed, sweep, jobs, out, json, quiet)
     from sim2d.runner import simulate, write_outputs
+    from trackkit.results import with_definitions
 
     if render and out is None:
         raise InputError("--render: expected --out DIR for the video, found no --out")
@@ -79,7 +80,7 @@ def sim(
     doc = {
         "protocol": proto.name,
         "case": case,
-        "metrics": result.metrics,
+        "metrics": with_definitions(result.metrics) if result.metrics is not None else {},
         "events": result.events,
         "truth": result.truth,
     }
@@ -88,7 +89,7 @@ def sim(
         return
     from trackkit.report.tables import text_table
 
-    rows = [{"metric": k, "value": _fmt(v)} for k, v in result.metrics.items() if k != "definitions"]
+    rows = [{"metric": k, "value": _fmt(v)} for k, v in (result.metrics or {}).items()]
     rows += [{"metric": f"truth.{k}", "value": _fmt(v)} for k, v in result.truth.items()]
     typer.echo(f"sim {proto.name}" + (f" [{case}]" if case else "") + f", {result.track.duration_s:.2f} s")
     typer.echo(text_table(rows))

@@ -36,18 +36,13 @@ def load_protocol_option(text: str | None):
     return proto.with_case(case) if sep else proto
 
 
-def emit(kind: str, trials, results: list[dict[str, Any]], names: list[str], *, json: bool, out: Path | None):
-    """Print JSON or a table, and write figures + Markdown + JSON into ``out``."""
-    from trackkit.report.telemetry import console_table, quality_note, write_report
+def emit(kind: str, trials, results: list[Any], names: list[str], *, json: bool, out: Path | None):
+    """Print JSON (with definitions) or a table, and write figures + Markdown + JSON into ``out``."""
+    from trackkit.report.telemetry import console_table, quality_note, result_json, write_report
 
-    plain, full = [], []
-    for r, n, tr in zip(results, names, trials, strict=True):
-        item = {"file": n, **{k: v for k, v in r.items() if k != "trace"}}
-        item.setdefault("quality", tr.meta.extra.get("quality", {}))
-        plain.append(item)
-        full.append({**item, "trace": r["trace"]} if "trace" in r else item)
+    plain = [result_json(r, file=n, trial=tr) for r, n, tr in zip(results, names, trials, strict=True)]
     stems = unique_labels([Path(n) for n in names])  # a/x.csv and b/x.csv get different figures
-    files = write_report(kind, out, trials, full, stems) if out is not None else []
+    files = write_report(kind, out, trials, results, stems, files=names) if out is not None else []
     if json:
         print_json(plain if len(plain) > 1 else plain[0])
     else:

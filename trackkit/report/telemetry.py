@@ -9,7 +9,7 @@ matplotlib's object API (no pyplot state).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +20,7 @@ from matplotlib.projections.polar import PolarAxes
 from trackkit.atomic import atomic_path, write_json, write_text
 from trackkit.bundled import bundled_path
 from trackkit.report.tables import markdown_table, text_table
+from trackkit.results import Result, with_definitions
 from trackkit.trial import Trial
 
 TAP_COLOR = "#ff69b4"
@@ -56,7 +57,9 @@ def quality_note(quality: dict[str, Any]) -> str:
 
 
 # ----------------------------------------------------------------------------- sine
-def sine_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str, Any]], names: Sequence[str]):
+def sine_figure(
+    path: Path, trials: Sequence[Trial], results: Sequence[Mapping[str, Any]], names: Sequence[str]
+):
     """Estimate (solid) against the command (dashed): per amplitude and per frequency, like the paper.
 
     Left: the logs at the most common frequency (different amplitudes), time in
@@ -92,13 +95,15 @@ def sine_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str,
     return save_figure(fig, path)
 
 
-def sine_rows(results: Sequence[dict[str, Any]], names: Sequence[str]) -> list[dict[str, Any]]:
+def sine_rows(results: Sequence[Mapping[str, Any]], names: Sequence[str]) -> list[dict[str, Any]]:
     keys = ("freq_hz", "amplitude_deg", "amplitude_ratio", "phase_deg", "rmse_deg", "rmse_pct")
     return [{"log": n, **{k: _fmt(r[k]) for k in keys}} for r, n in zip(results, names, strict=True)]
 
 
 # ----------------------------------------------------------------------------- taps
-def taps_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str, Any]], names: Sequence[str]):
+def taps_figure(
+    path: Path, trials: Sequence[Trial], results: Sequence[Mapping[str, Any]], names: Sequence[str]
+):
     """Pitch and per-motor duty, one column per log, tap instants as pink lines."""
     n = len(trials)
     fig = Figure(figsize=(5.2 * n, 5.0))
@@ -126,7 +131,7 @@ def taps_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str,
     return save_figure(fig, path)
 
 
-def taps_rows(results: Sequence[dict[str, Any]], names: Sequence[str]) -> list[dict[str, Any]]:
+def taps_rows(results: Sequence[Mapping[str, Any]], names: Sequence[str]) -> list[dict[str, Any]]:
     rows = []
     for r, name in zip(results, names, strict=True):
         for i, t in enumerate(r["tap_times_s"]):
@@ -158,7 +163,9 @@ def taps_rows(results: Sequence[dict[str, Any]], names: Sequence[str]) -> list[d
 
 
 # ----------------------------------------------------------------------------- step
-def step_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str, Any]], names: Sequence[str]):
+def step_figure(
+    path: Path, trials: Sequence[Trial], results: Sequence[Mapping[str, Any]], names: Sequence[str]
+):
     """The paper's polar pitch-vs-time figure: angle = pitch estimate, radius = time since the step."""
     fig = Figure(figsize=(6.5, 5.5))
     ax: PolarAxes = fig.add_subplot(projection="polar")  # type: ignore[assignment]
@@ -185,21 +192,21 @@ def step_figure(path: Path, trials: Sequence[Trial], results: Sequence[dict[str,
     return save_figure(fig, path)
 
 
-def step_rows(results: Sequence[dict[str, Any]], names: Sequence[str]) -> list[dict[str, Any]]:
+def step_rows(results: Sequence[Mapping[str, Any]], names: Sequence[str]) -> list[dict[str, Any]]:
     keys = ("target_deg", "y0_deg", "rise_time_s", "reach_time_s", "settling_time_s", "overshoot_pct")
     return [{"log": n, **{k: _fmt(r[k]) for k in keys}} for r, n in zip(results, names, strict=True)]
 
 
 # ----------------------------------------------------------------------------- replay
 def replay_figure(
-    path: Path, trials: Sequence[Trial], results: Sequence[dict[str, Any]], names: Sequence[str]
+    path: Path, trials: Sequence[Trial], results: Sequence[Mapping[str, Any]], names: Sequence[str]
 ):
     """Replayed minus logged ``pitch_est`` and ``u`` over time, one line per log (needs ``trace``)."""
     fig = Figure(figsize=(9, 5))
     top, bot = fig.subplots(2, 1, sharex=True)
     for tr, r, name in zip(trials, results, names, strict=True):
-        trace = r.get("trace")
-        if trace is None:
+        trace = getattr(r, "trace", None)
+        if not trace:
             continue
         t = trace["t_s"]
         top.plot(t, trace["pitch_est_deg"] - tr.column("pitch_est_deg"), lw=0.9, label=name)
@@ -213,7 +220,7 @@ def replay_figure(
     return save_figure(fig, path)
 
 
-def replay_rows(results: Sequence[dict[str, Any]], names: Sequence[str]) -> list[dict[str, Any]]:
+def replay_rows(results: Sequence[Mapping[str, Any]], names: Sequence[str]) -> list[dict[str, Any]]:
     keys = ("samples", "pitch_est_max_diff_deg", "pitch_est_rms_diff_deg", "u_max_diff", "u_rms_diff")
     return [{"log": n, **{k: _fmt(r[k], 5) for k in keys}} for r, n in zip(results, names, strict=True)]
 
@@ -229,14 +236,38 @@ TITLES = {
 }
 
 
+def result_json(result: Result, *, file: str | None = None, trial: Trial | None = None) -> dict[str, Any]:
+    """One log's JSON: ``file`` (if given), the result's keys, its ``definitions``, the log's ``quality``.
+
+    Examples
+    --------
+    >>> from trackkit.io.telemetry import read_telemetry
+    >>> from trackkit.analysis.step import step_metrics
+    >>> tr = read_telemetry(BUNDLED_DIR / "pitchup_30.csv")
+    >>> item = result_json(step_metrics(tr), file="pitchup_30.csv", trial=tr)
+    >>> list(item)[:2], list(item)[-2:]
+    (['file', 'target_deg'], ['definitions', 'quality'])
+    """
+    item: dict[str, Any] = {"file": file} if file is not None else {}
+    item.update(with_definitions(result))
+    if trial is not None:
+        item.setdefault("quality", trial.meta.extra.get("quality", {}))
+    return item
+
+
 def write_report(
     kind: str,
     out_dir: Path,
     trials: Sequence[Trial],
-    results: Sequence[dict[str, Any]],
+    results: Sequence[Result],
     names: Sequence[str],
+    *,
+    files: Sequence[str] | None = None,
 ) -> list[Path]:
     """Write ``<kind>.png``, ``<kind>.md`` and ``<kind>.json`` into ``out_dir``.
+
+    ``files`` (the inputs as given) adds ``file`` and ``quality`` to each JSON
+    object, as ``--json`` prints them (:func:`result_json`).
 
     Examples
     --------
@@ -249,11 +280,11 @@ def write_report(
     ['step.png', 'step.md', 'step.json']
     """
     out_dir = Path(out_dir)
-    files: list[Path] = []
+    written: list[Path] = []
     md = [f"# {TITLES[kind]}", ""]
     if kind in FIGURES:
         fig = FIGURES[kind](out_dir / f"{kind}.png", trials, results, names)
-        files.append(fig)
+        written.append(fig)
         md += [f"![{TITLES[kind]}]({fig.name})", ""]
     md += [markdown_table(ROWS[kind](results, names)), ""]
     md += ["Log quality:", ""]
@@ -261,16 +292,19 @@ def write_report(
         f"- `{n}`: {quality_note(tr.meta.extra.get('quality', {}))}"
         for tr, n in zip(trials, names, strict=True)
     ]
-    defs = results[0].get("definitions") if results else None
+    defs = results[0].definitions if results else None
     if defs:
         md += ["", "Definitions:", ""] + [f"- `{k}`: {v}" for k, v in defs.items()]
-    files.append(write_text(out_dir / f"{kind}.md", "\n".join(md) + "\n"))
-    plain = [{k: v for k, v in r.items() if k != "trace"} for r in results]
-    files.append(write_json(out_dir / f"{kind}.json", plain if len(plain) > 1 else plain[0]))
-    return files
+    written.append(write_text(out_dir / f"{kind}.md", "\n".join(md) + "\n"))
+    if files is None:
+        plain = [result_json(r) for r in results]
+    else:
+        plain = [result_json(r, file=f, trial=tr) for r, f, tr in zip(results, files, trials, strict=True)]
+    written.append(write_json(out_dir / f"{kind}.json", plain if len(plain) > 1 else plain[0]))
+    return written
 
 
-def console_table(kind: str, results: Sequence[dict[str, Any]], names: Sequence[str]) -> str:
+def console_table(kind: str, results: Sequence[Mapping[str, Any]], names: Sequence[str]) -> str:
     """The result table as terminal text."""
     return text_table(ROWS[kind](results, names))
 
@@ -335,8 +369,8 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     return DemoSection("Telemetry and pitch control", "\n".join(md), "\n".join(console), summary, files)
 
 
-def _strip(result: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in result.items() if k not in ("trace", "definitions", "baseline", "quality")}
+def _strip(result: Result) -> dict[str, Any]:
+    return {k: v for k, v in result.to_dict().items() if k not in ("baseline", "quality")}
 
 
 __all__ = [
@@ -344,6 +378,7 @@ __all__ = [
     "demo_section",
     "quality_note",
     "replay_figure",
+    "result_json",
     "sine_figure",
     "step_figure",
     "taps_figure",
