@@ -56,6 +56,7 @@ tether off; the leap rows also ``monotonic_in_thrust``.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -413,8 +414,8 @@ def paper_table(
     return {"rows": rows, "rows_text": rows_text, "details": details, "notes": notes}
 
 
-def _clean(metrics: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in metrics.items() if k != "definitions"}
+def _clean(metrics: Mapping[str, Any] | None) -> dict[str, Any]:
+    return dict(metrics or {})  # the JSON keys (the definitions are not among them)
 
 
 def _notes(rows: list[dict[str, Any]], details: dict[str, Any]) -> list[str]:

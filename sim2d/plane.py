@@ -18,7 +18,7 @@ velocity update. The firmware (:class:`trackkit.control.Firmware`) runs once per
 loop period on the simulated MPU-6050 (level: the gyro's z axis reads the turn
 rate), so a yaw target step saturates the rudder and turns the body. The track
 is a top-view trial (``t_s, x_mm, y_mm, heading_deg, ...``) of the top-view
-reference point, whose :func:`trackkit.analysis.swim.top_metrics` are those of
+reference point, whose :func:`trackkit.analysis.swim.swim_metrics` are those of
 ``trackkit track --view top``.
 """
 
@@ -156,7 +156,7 @@ def simulate_plane(
 ):
     """Run a horizontal-plane protocol (fixed-duration phases) and return a :class:`sim2d.runner.SimResult`.
 
-    The ``track`` is a top-view trial; ``metrics`` are :func:`trackkit.analysis.swim.top_metrics`;
+    The ``track`` is a top-view trial; ``metrics`` are :func:`trackkit.analysis.swim.swim_metrics`;
     ``truth`` holds the simulator's own turn rate (``max_turn_rate_deg_s``, from the body's
     angular velocity, unsmoothed) and the steady speed before the turn.
 
@@ -168,7 +168,7 @@ def simulate_plane(
     ('top', True)
     """
     from sim2d.runner import SimResult
-    from trackkit.analysis.swim import top_metrics
+    from trackkit.analysis.swim import swim_metrics
 
     if protocol.mount != "free":
         raise InputError(
@@ -246,7 +246,7 @@ def simulate_plane(
         provenance=[{"tool": "sim2d.plane", "protocol": protocol.source, "robot": robot.source}],
         extra={"seed": seed, "dt_s": loop_dt, "substeps": n_sub, "mount": "free", "plane": "horizontal"},
     )  # fmt: skip
-    metrics = top_metrics(trial, body_length_mm=bl)
+    metrics = swim_metrics(trial, body_length_mm=bl)
     rate = frame["turn_rate_deg_s"].abs()
     first = protocol.phases[0].name
     truth = {

@@ -35,7 +35,7 @@ import copy
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from typing import Protocol as TypingProtocol
 
 import numpy as np
@@ -53,7 +53,12 @@ from trackkit.errors import InputError
 from trackkit.geometry import hull_outline_mm
 from trackkit.procs import check_signals, deferring_signals
 from trackkit.ranges import check_run_cost
+from trackkit.results import with_definitions
 from trackkit.trial import Trial, make_trial
+
+if TYPE_CHECKING:
+    from trackkit.analysis.leap import SideMetrics
+    from trackkit.analysis.swim import TopMetrics
 
 TELEMETRY_FIELDS = (
     "t_ms", "ax", "ay", "az", "gx", "gy", "gz", "pwm_top", "pwm_bot", "pwm_rud",
@@ -107,8 +112,10 @@ class SimResult:
         submerged_frac, thrust_top_gf, thrust_bot_gf, duty_top_pct, duty_bot_pct``.
     telemetry : DataFrame
         The 14-field log (:data:`TELEMETRY_FIELDS`), raw counts.
-    metrics : dict
-        ``side_metrics`` of the track (with ``definitions``).
+    metrics : SideMetrics, TopMetrics or None
+        :func:`trackkit.analysis.leap.leap_metrics` of the track (a top-view run:
+        :func:`trackkit.analysis.swim.swim_metrics`; None when not computed); read
+        like a dict, its definitions are ``metrics.definitions``.
     events : dict
         First time (s) of each event (``surface_exit_s``, ...), ``phases``
         (``[[name, start_s], ...]``), ``phase_ends`` (``[[name, event, t_s], ...]``
@@ -120,7 +127,7 @@ class SimResult:
 
     track: Trial
     telemetry: pd.DataFrame
-    metrics: dict[str, Any]
+    metrics: SideMetrics | TopMetrics | None
     events: dict[str, Any]
     truth: dict[str, Any]
     protocol: Protocol
@@ -404,12 +411,12 @@ def simulate(
         extra={"seed": seed, "dt_s": loop_dt, "substeps": n_sub, "mount": protocol.mount},
     )
     telemetry = pd.DataFrame(tele, columns=list(TELEMETRY_FIELDS))
-    result_metrics: dict[str, Any] = {}
+    result_metrics = None
     if metrics:
-        from trackkit.analysis.leap import side_metrics
+        from trackkit.analysis.leap import leap_metrics
         from trackkit.geometry import hull_outline_mm
 
-        result_metrics = side_metrics(
+        result_metrics = leap_metrics(
             trial, body_length_mm=bl, waterline_z_mm=0.0, outline_mm=hull_outline_mm(robot.hull.side)
         )  # flight_g_m_s2 over the samples with the whole hull above the water line
     truth = truth_figures(trial, events, robot)
@@ -527,7 +534,7 @@ def write_outputs(result: SimResult, out_dir: str | Path, *, render: bool = Fals
         "track": write_trial(result.track, out / "track.csv"),
         "telemetry": write_telemetry(result.telemetry, out / "telemetry.csv"),
     }
-    doc = dict(result.metrics)
+    doc = with_definitions(result.metrics) if result.metrics is not None else {}
     doc["events"] = result.events
     doc["truth"] = result.truth
     doc["sim"] = {
