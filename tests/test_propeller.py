@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -24,6 +25,18 @@ from trackkit.propeller import (
 )
 
 MOTOR = Motor("8520 coreless DC", stall_torque_mNm=1.8, no_load_rpm=45000.0)
+
+
+@dataclass(frozen=True)
+class MotorLine:
+    """A bare torque line (``propeller.MotorLike``), not a robot config: a ship's engine is outside
+    the range table that a ``Motor`` is checked against at construction."""
+
+    stall_torque_mNm: float
+    no_load_rpm: float
+
+
+SHIP_ENGINE = MotorLine(5e7, 300.0)
 
 # ../shared/reference/bseries/README.md, "Reference values (no Reynolds correction)".
 REFERENCE = [
@@ -104,7 +117,7 @@ def test_reynolds_at_robot_scale_is_a_few_1e4_and_warned():
             assert 3e4 <= op.reynolds <= 6.5e4
             assert op.warnings and "extrapolation" in op.warnings[0]
     # A ship-scale propeller is not warned.
-    big = bollard_point(Propeller(4, 2000.0, 1.0, 0.7), Motor("big", 5e7, 300.0))
+    big = bollard_point(Propeller(4, 2000.0, 1.0, 0.7), SHIP_ENGINE)
     assert big.reynolds > 2e6 and not big.warnings
 
 
@@ -144,7 +157,7 @@ def test_bad_geometry_is_an_input_error():
     with pytest.raises(InputError, match="diameters"):
         bollard_sweep([-1.0], blades=3, pitch_ratio=0.6, area_ratio=0.4, motor=MOTOR)
     with pytest.raises(InputError, match="motor"):
-        bollard_sweep([20.0], blades=3, pitch_ratio=0.6, area_ratio=0.4, motor=Motor("x", 0.0, 1.0))
+        bollard_sweep([20.0], blades=3, pitch_ratio=0.6, area_ratio=0.4, motor=MotorLine(0.0, 1.0))
 
 
 def test_operating_points_in_advance_balance_torque():
@@ -327,7 +340,7 @@ def test_geometry_outside_the_tested_series_is_warned():
 
 def test_reynolds_correction_option_on_a_ship_scale_propeller():
     prop = Propeller(4, 2000.0, 1.0, 0.70)
-    motor = Motor("big", 5e7, 300.0)
+    motor = SHIP_ENGINE
     plain = bollard_point(prop, motor)
     corrected = bollard_point(prop, motor, reynolds_correction=True)
     assert plain.reynolds > 2e6

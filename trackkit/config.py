@@ -19,7 +19,8 @@ from typing import Any, Literal
 
 from trackkit.bundled import bundled_path
 from trackkit.constants import RHO_AIR_KG_M3, RHO_WATER_KG_M3
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
+from trackkit.ranges import check_fields
 from trackkit.schema import build, read_toml, set_dotted
 
 DEFAULT_ROBOT = bundled_path("data", "robot.toml")
@@ -49,12 +50,12 @@ class HullView:
     length_mm: float
     cut: float
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "hull.*")
         if not (0.3 <= self.cut <= 1.0):
-            return f"expected cut in [0.3, 1] (fraction of the chord), found {self.cut}"
-        if self.max_width_mm <= 0 or self.length_mm <= 0:
-            return "expected positive max_width_mm and length_mm"
-        return None
+            raise FieldError(
+                "HullView", "cut", f"expected cut in [0.3, 1] (fraction of the chord), found {self.cut}"
+            )
 
 
 @dataclass(frozen=True)
@@ -83,13 +84,15 @@ class Body:
     cob_from_com_mm: tuple[float, float]
     pitch_inertia_kg_m2: float | None = None
 
-    def check(self) -> str | None:
-        if self.mass_g <= 0 or self.length_mm <= 0:
-            return "expected positive mass_g and length_mm"
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "body")
         total = sum(self.mass_breakdown_g.values())
         if self.mass_breakdown_g and abs(total - self.mass_g) > 0.5:
-            return f"expected mass_breakdown_g to sum to mass_g = {self.mass_g} g, found {total:g} g"
-        return None
+            raise FieldError(
+                "Body",
+                None,
+                f"expected mass_breakdown_g to sum to mass_g = {self.mass_g} g, found {total:g} g",
+            )
 
 
 @dataclass(frozen=True)
@@ -100,10 +103,10 @@ class Thrusters:
     z_bottom_mm: float
     x_mm: float
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "thrusters")
         if self.z_top_mm <= self.z_bottom_mm:
-            return "expected z_top_mm above z_bottom_mm"
-        return None
+            raise FieldError("Thrusters", None, "expected z_top_mm above z_bottom_mm")
 
 
 @dataclass(frozen=True)
@@ -124,14 +127,8 @@ class Motor:
     winding_resistance_ohm: float | None = None
     no_load_current_a: float | None = None
 
-    def check(self) -> str | None:
-        for name in ("kt_mNm_per_a", "winding_resistance_ohm"):
-            value = getattr(self, name)
-            if value is not None and not value > 0:
-                return f"expected a positive {name}, found {value}"
-        if self.no_load_current_a is not None and self.no_load_current_a < 0:
-            return f"expected a non-negative no_load_current_a, found {self.no_load_current_a}"
-        return None
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "motor")  # kt and R positive, I0 >= 0: the range table
 
 
 @dataclass(frozen=True)
@@ -146,14 +143,12 @@ class Supply:
     pwm_hz: float = 20000.0
     current_limit_a: float | None = None
 
-    def check(self) -> str | None:
-        if not (self.voltage_v > 0 and self.capacitor_uf > 0 and self.pwm_hz > 0):
-            return "expected positive voltage_v, capacitor_uf and pwm_hz"
-        if self.current_limit_a is not None and not self.current_limit_a > 0:
-            return f"expected a positive current_limit_a, found {self.current_limit_a}"
-        if self.switch_resistance_ohm < 0 or self.logic_power_w < 0:
-            return "expected non-negative switch_resistance_ohm and logic_power_w"
-        return None
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "supply")
+        if not self.capacitor_uf > 0:  # the bus model divides by it
+            raise FieldError(
+                "Supply", "capacitor_uf", f"expected a positive capacitance, found {self.capacitor_uf}"
+            )
 
 
 @dataclass(frozen=True)
@@ -164,6 +159,9 @@ class Propeller:
     diameter_mm: float
     pitch_ratio: float
     area_ratio: float
+
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "propeller")
 
 
 @dataclass(frozen=True)
@@ -189,14 +187,12 @@ class Rudder:
     cn_deflection_deg: tuple[float, ...] | None = None
     cn_yaw: tuple[float, ...] | None = None
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "rudder")
         if (self.cn_deflection_deg is None) != (self.cn_yaw is None):
-            return "expected both cn_deflection_deg and cn_yaw, or neither"
+            raise FieldError("Rudder", None, "expected both cn_deflection_deg and cn_yaw, or neither")
         if self.cn_yaw is not None and len(self.cn_yaw) != len(self.cn_deflection_deg or ()):
-            return "expected cn_deflection_deg and cn_yaw of equal length"
-        if self.response_time_s <= 0 or self.gearmotor_torque_mNm < 0:
-            return "expected response_time_s > 0 and gearmotor_torque_mNm >= 0"
-        return None
+            raise FieldError("Rudder", None, "expected cn_deflection_deg and cn_yaw of equal length")
 
 
 @dataclass(frozen=True)
@@ -213,10 +209,14 @@ class YawHydro:
     reaction_scale: float = 1.0
     damping_linear_nm_s: float = 1.5e-5
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "yaw")
         if self.reaction_yaw_sign not in (1, -1):
-            return f"expected reaction_yaw_sign 1 or -1, found {self.reaction_yaw_sign}"
-        return None
+            raise FieldError(
+                "YawHydro",
+                "reaction_yaw_sign",
+                f"expected reaction_yaw_sign 1 or -1, found {self.reaction_yaw_sign}",
+            )
 
 
 _AXES = ("+ax", "-ax", "+ay", "-ay", "+az", "-az")
@@ -247,23 +247,29 @@ class Imu:
     #: yaw rate (counter-clockwise seen from above positive), integrated by the yaw loop
     yaw_rate_axis: Literal["+gx", "-gx", "+gy", "-gy", "+gz", "-gz"] = "+gz"
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "imu")
         x, z = self.accel_pitch_x, self.accel_pitch_z
         if x[1:] == z[1:]:
-            return f"expected accel_pitch_x and accel_pitch_z on different axes, found {x} and {z}"
+            raise FieldError(
+                "Imu", None, f"expected accel_pitch_x and accel_pitch_z on different axes, found {x} and {z}"
+            )
         want = nose_up_rate_axis(x, z)
         if self.pitch_rate_axis != want:
-            return (
+            raise FieldError(
+                "Imu",
+                None,
                 f"expected pitch_rate_axis {want!r} for a right-handed board with body x = {x}, "
-                f"z = {z} (nose-up = negative about y = z × x), found {self.pitch_rate_axis!r}"
+                f"z = {z} (nose-up = negative about y = z × x), found {self.pitch_rate_axis!r}",
             )
         yaw = z[0] + "g" + z[-1]  # counter-clockwise seen from above = positive about body z (up)
         if self.yaw_rate_axis != yaw:
-            return (
+            raise FieldError(
+                "Imu",
+                None,
                 f"expected yaw_rate_axis {yaw!r} (the gyro axis along body z = {z}), "
-                f"found {self.yaw_rate_axis!r}"
+                f"found {self.yaw_rate_axis!r}",
             )
-        return None
 
 
 def nose_up_rate_axis(accel_x: str, accel_z: str) -> str:
@@ -297,6 +303,9 @@ class DutyLimits:
     delta_max_pct: float
     duty_max_pct: float
 
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "controller.limits.*")
+
 
 @dataclass(frozen=True)
 class YawGains:
@@ -307,6 +316,9 @@ class YawGains:
     kd: float = 0.1
     pwm_max_pct: float = 100.0
     dead_band_pct: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "controller.yaw")
 
 
 @dataclass(frozen=True)
@@ -326,12 +338,12 @@ class Controller:
     tilt_gate_recovery_s: float | None = 2.0
     yaw: YawGains = field(default_factory=YawGains)
 
-    def check(self) -> str | None:
-        if self.tau_s <= 0:
-            return f"expected tau_s > 0, found {self.tau_s}"
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "controller")  # tau_s > 0: the range table
         if "swim" not in self.limits or "exit" not in self.limits:
-            return f"expected limits 'swim' and 'exit', found {sorted(self.limits)}"
-        return None
+            raise FieldError(
+                "Controller", None, f"expected limits 'swim' and 'exit', found {sorted(self.limits)}"
+            )
 
 
 @dataclass(frozen=True)
@@ -346,10 +358,11 @@ class Appendage:
     cd: float
     source: str = ""
 
-    def check(self) -> str | None:
-        if self.area_mm2 < 0 or self.cd < 0:
-            return f"expected non-negative area_mm2 and cd, found {self.area_mm2}, {self.cd}"
-        return None
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "hydro.appendages.*")
+        for name in ("area_mm2", "cd"):
+            if getattr(self, name) < 0:
+                raise FieldError("Appendage", name, f"expected a value >= 0, found {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
@@ -381,13 +394,17 @@ class Tether:
     weight_water_g_per_m: float = 0.0
     bend_length_m: float | None = None
 
-    def check(self) -> str | None:
-        sizes = (self.length_m, self.diameter_mm, self.wetted_perimeter_mm)
-        if min(*sizes, self.cf_tangential, self.cd_normal) < 0 or self.weight_air_g_per_m < 0:
-            return "expected non-negative tether length, sizes, coefficients and weight"
-        if self.conductors < 1 or self.resistance_ohm_per_m < 0:
-            return "expected conductors >= 1 and resistance_ohm_per_m >= 0"
-        return None
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "tether")  # length, conductors, resistance: the range table
+        for name in (
+            "diameter_mm",
+            "wetted_perimeter_mm",
+            "cf_tangential",
+            "cd_normal",
+            "weight_air_g_per_m",
+        ):
+            if getattr(self, name) < 0:
+                raise FieldError("Tether", name, f"expected a value >= 0, found {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
@@ -426,21 +443,21 @@ class Hydro:
     drag_scale: float = 1.0
     appendages: dict[str, Appendage] = field(default_factory=dict)
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "hydro")  # densities, area, scales, ventilation: the range table
         if len(self.cd_aoa_deg) != len(self.cd) or len(self.cd) < 1:
             n_aoa, n_cd = len(self.cd_aoa_deg), len(self.cd)
-            return f"expected cd_aoa_deg and cd of equal length >= 1, found {n_aoa}, {n_cd}"
+            raise FieldError(
+                "Hydro", None, f"expected cd_aoa_deg and cd of equal length >= 1, found {n_aoa}, {n_cd}"
+            )
         if list(self.cd_aoa_deg) != sorted(self.cd_aoa_deg) or self.cd_aoa_deg[0] != 0.0:
-            return "expected cd_aoa_deg increasing from 0"
+            raise FieldError("Hydro", "cd_aoa_deg", "expected cd_aoa_deg increasing from 0")
         if self.cd_aoa_deg[-1] >= 90.0:
-            return "expected cd_aoa_deg below 90 (beyond the table Cd is extrapolated to cross-flow)"
-        if min(self.added_mass_scale, self.thrust_scale, self.drag_scale) < 0:
-            return "expected non-negative added_mass_scale, thrust_scale, drag_scale"
-        if self.ventilation_depth_ratio < 0:
-            return f"expected ventilation_depth_ratio >= 0, found {self.ventilation_depth_ratio}"
-        if self.rho_water_kg_m3 <= 0 or self.frontal_area_mm2 <= 0:
-            return "expected positive rho_water_kg_m3 and frontal_area_mm2"
-        return None
+            raise FieldError(
+                "Hydro",
+                "cd_aoa_deg",
+                "expected cd_aoa_deg below 90 (beyond the table Cd is extrapolated to cross-flow)",
+            )
 
 
 @dataclass(frozen=True)
@@ -461,14 +478,8 @@ class SimSettings:
     pitch_tolerance_deg: float = 3.0
     rotor_inertia_kg_m2: float = 0.0
 
-    def check(self) -> str | None:
-        if self.rotor_inertia_kg_m2 < 0:
-            return f"expected rotor_inertia_kg_m2 >= 0, found {self.rotor_inertia_kg_m2}"
-        if self.substeps < 1:
-            return f"expected substeps >= 1, found {self.substeps}"
-        if min(self.accel_noise_g, self.gyro_noise_deg_s, self.accel_bias_g, self.gyro_bias_deg_s) < 0:
-            return "expected non-negative noise and bias levels"
-        return None
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "sim")  # substeps >= 1, inertia, noise and bias >= 0: the range table
 
 
 @dataclass(frozen=True)
@@ -562,22 +573,26 @@ class Phase:
     relay: bool = False
     supply_v: float | None = None
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Protocol", "phase[]")  # duration_s, tap_interval_s > 0: the range table
         if not self.name or self.name != self.name.upper():
-            return f"expected an upper-case phase name ({PHASE_NAMES_HINT}), found {self.name!r}"
+            raise FieldError(
+                "Phase",
+                "name",
+                f"expected an upper-case phase name ({PHASE_NAMES_HINT}), found {self.name!r}",
+            )
         given = [self.duration_s is not None, self.until is not None, self.sine_cycles is not None]
         if sum(given) != 1:
-            return (
+            raise FieldError(
+                "Phase",
+                None,
                 f"phase {self.name}: expected exactly one of duration_s, until, sine_cycles; "
-                f"found {sum(given)}"
+                f"found {sum(given)}",
             )
         if self.sine_cycles is not None and self.sine_freq_hz <= 0:
-            return f"phase {self.name}: expected sine_freq_hz > 0 with sine_cycles"
-        if self.duration_s is not None and self.duration_s <= 0:
-            return f"phase {self.name}: expected duration_s > 0, found {self.duration_s}"
-        if self.taps and self.tap_interval_s <= 0:
-            return f"phase {self.name}: expected tap_interval_s > 0"
-        return None
+            raise FieldError(
+                "Phase", "sine_freq_hz", f"phase {self.name}: expected sine_freq_hz > 0 with sine_cycles"
+            )
 
     @property
     def planned_duration_s(self) -> float | None:
@@ -613,6 +628,9 @@ class InitialState:
     yaw_deg: float = 0.0
     yaw_rate_deg_s: float = 0.0
 
+    def __post_init__(self) -> None:
+        check_fields(self, "Protocol", "initial")
+
 
 @dataclass(frozen=True)
 class Case:
@@ -644,10 +662,9 @@ class Protocol:
     case: list[Case] = field(default_factory=list)
     source: str = ""
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
         if not self.phase:
-            return "expected at least one [[phase]], found none"
-        return None
+            raise FieldError("Protocol", "phase", "expected at least one [[phase]], found none")
 
     @property
     def phases(self) -> list[Phase]:

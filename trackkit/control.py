@@ -83,6 +83,9 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from trackkit.errors import FieldError
+from trackkit.ranges import check_fields
+
 if TYPE_CHECKING:
     from trackkit.config import Robot
 
@@ -170,6 +173,9 @@ class FilterConfig:
     bias_rate_per_s: float = 0.1
     tilt_gate_recovery_s: float | None = 2.0
 
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "controller")  # the fields of [controller], the same ranges
+
     @classmethod
     def from_robot(cls, robot: Robot, *, tilt_gate_deg: float | None | Literal["config"] = "config"):
         """The filter of ``robot.controller``; ``tilt_gate_deg`` overrides the config's gate."""
@@ -185,6 +191,9 @@ class PidConfig:
     kp: float = 10.0
     ki: float = 0.0
     kd: float = 0.5
+
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "controller")  # gains >= 0, as in [controller]
 
     @classmethod
     def from_robot(cls, robot: Robot) -> PidConfig:
@@ -666,6 +675,15 @@ class YawConfig:
     gyro_lsb_per_deg_s: float = 131.0
     rate_index: int = 5
     rate_sign: int = 1
+
+    def __post_init__(self) -> None:
+        check_fields(self, "Robot", "controller.yaw")  # gains >= 0, PWM limits in 0-100 %
+        if not self.gyro_lsb_per_deg_s > 0:
+            raise FieldError(
+                "YawConfig",
+                "gyro_lsb_per_deg_s",
+                f"expected a positive sensitivity, found {self.gyro_lsb_per_deg_s}",
+            )
 
     @classmethod
     def from_robot(cls, robot: Robot) -> YawConfig:

@@ -80,13 +80,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
 from trackkit.io.dyno import (
     HX711_MAX,
     HX711_MIN,
     read_bench_log,
     read_calibration_readings,
 )
+from trackkit.ranges import check_fields
 from trackkit.schema import build, read_toml
 from trackkit.trial import Trial
 
@@ -107,15 +108,23 @@ class DynoSettings:
     spike_threshold: float = 6.0
     clip_sigma: float = 3.0
 
-    def check(self) -> str | None:
-        values = (self.settle_s, self.tail_s, self.rest_window_s, self.rest_guard_s, self.spin_down_s)
-        if min(values) < 0 or self.rest_window_s <= 0:
-            return "expected non-negative analysis windows and rest_window_s > 0"
+    def __post_init__(self) -> None:
+        check_fields(self, "Session", "analysis")  # the windows (*_s) >= 0: the range table
+        if not self.rest_window_s > 0:
+            raise FieldError(
+                "DynoSettings", "rest_window_s", f"expected a time > 0 s, found {self.rest_window_s}"
+            )
         if self.spike_window < 3 or self.spike_window % 2 == 0:
-            return f"expected an odd spike_window >= 3, found {self.spike_window}"
-        if self.spike_threshold <= 0 or self.clip_sigma <= 0:
-            return "expected positive spike_threshold and clip_sigma"
-        return None
+            raise FieldError(
+                "DynoSettings",
+                "spike_window",
+                f"expected an odd spike_window >= 3, found {self.spike_window}",
+            )
+        for name in ("spike_threshold", "clip_sigma"):
+            if not getattr(self, name) > 0:
+                raise FieldError(
+                    "DynoSettings", name, f"expected a positive number, found {getattr(self, name)}"
+                )
 
 
 # ----------------------------------------------------------------------------- robust stats
@@ -668,10 +677,8 @@ class RunSpec:
     area_ratio: float = 0.40
     label: str = ""
 
-    def check(self) -> str | None:
-        if self.diameter_mm <= 0:
-            return f"expected diameter_mm > 0, found {self.diameter_mm}"
-        return None
+    def __post_init__(self) -> None:
+        check_fields(self, "Session", "run[]")  # diameter_mm > 0, blades 2-7: the range table
 
 
 #: Accepted spellings in ``[calibration]`` (alias -> key).
@@ -692,10 +699,10 @@ class CalibrationSpec:
     raw: list[float | list[float]] | None = None
     file: str | None = None
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Session", "calibration")
         if (self.file is None) == (self.mass_g is None or self.raw is None):
-            return "expected either mass_g and raw, or file"
-        return None
+            raise FieldError("CalibrationSpec", None, "expected either mass_g and raw, or file")
 
 
 @dataclass(frozen=True)
@@ -711,16 +718,14 @@ class Session:
     analysis: DynoSettings = field(default_factory=DynoSettings)
     source: str = ""
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Session")  # counts_per_gram finite: the range table
         if not self.run:
-            return "expected at least one [[run]], found none"
+            raise FieldError("Session", "run", "expected at least one [[run]], found none")
         if (self.counts_per_gram is None) == (self.calibration is None):
-            return "expected exactly one of counts_per_gram and [calibration]"
-        if self.counts_per_gram is not None and (
-            self.counts_per_gram == 0 or not math.isfinite(self.counts_per_gram)
-        ):
-            return f"expected a non-zero counts_per_gram, found {self.counts_per_gram}"
-        return None
+            raise FieldError("Session", None, "expected exactly one of counts_per_gram and [calibration]")
+        if self.counts_per_gram == 0:
+            raise FieldError("Session", "counts_per_gram", "expected a non-zero counts_per_gram, found 0")
 
     @property
     def folder(self) -> Path:
@@ -1032,17 +1037,17 @@ def analyse_file(
         },
         origin=str(path),
     )
-    session = Session(
-        run=[spec],
-        name=path.stem,
-        counts_per_gram=counts_per_gram,
-        protocol=protocol,
-        analysis=settings,
-        source=str(path),
-    )
-    problem = session.check()
-    if problem:
-        raise InputError(f"{path}: {problem}")
+    try:
+        session = Session(
+            run=[spec],
+            name=path.stem,
+            counts_per_gram=counts_per_gram,
+            protocol=protocol,
+            analysis=settings,
+            source=str(path),
+        )
+    except FieldError as exc:
+        raise InputError(f"{path}: {exc.problem}") from None
     return analyse(session, robot=robot)
 
 

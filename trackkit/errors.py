@@ -30,6 +30,40 @@ class InputError(ValueError):
         super().__init__(" ".join(str(message).split()))
 
 
+class FieldError(InputError):
+    """A config or options object refused at construction: which field, and why.
+
+    Raised by the ``__post_init__`` of every config and options class, so an
+    object built directly in Python is checked like one read from a file.
+    ``field`` is the name inside the object (``None``: the object as a whole,
+    for a rule between fields); :func:`trackkit.schema.build` adds the file and
+    the field's full dotted path.
+
+    Parameters
+    ----------
+    owner : str
+        The class (``"Motor"``).
+    field : str or None
+        The field (``"stall_torque_mNm"``, ``"cd[2]"``), None for the whole object.
+    problem : str
+        What was expected and what was found.
+
+    Examples
+    --------
+    >>> raise FieldError("Motor", "stall_torque_mNm", "expected a positive torque, found -5")
+    Traceback (most recent call last):
+    ...
+    trackkit.errors.FieldError: Motor: field 'stall_torque_mNm': expected a positive torque, found -5
+    """
+
+    def __init__(self, owner: str, field: str | None, problem: str):
+        super().__init__(f"{owner}: field '{field}': {problem}" if field else f"{owner}: {problem}")
+        self.owner, self.field, self.problem = owner, field, problem
+
+    def __reduce__(self):  # picklable across the batch's worker processes
+        return (type(self), (self.owner, self.field, self.problem))
+
+
 def where(path: str | Path | None, detail: str | None = None) -> str:
     """Format a location for an error message: ``file`` or ``file: detail``.
 

@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
 from trackkit.propeller import (
     G_M_S2,
     RHO_WATER_KG_M3,
@@ -106,10 +106,15 @@ class DCMotor:
     no_load_current_a: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (self.kt_nm_per_a > 0 and self.resistance_ohm > 0 and self.no_load_current_a >= 0):
-            raise InputError(
-                f"motor: expected kt > 0, resistance > 0 and no-load current >= 0, found "
-                f"{self.kt_nm_per_a!r}, {self.resistance_ohm!r}, {self.no_load_current_a!r}"
+        if not self.kt_nm_per_a > 0:
+            raise FieldError("DCMotor", "kt_nm_per_a", f"expected kt > 0, found {self.kt_nm_per_a!r}")
+        if not self.resistance_ohm > 0:
+            raise FieldError(
+                "DCMotor", "resistance_ohm", f"expected a resistance > 0, found {self.resistance_ohm!r}"
+            )
+        if not self.no_load_current_a >= 0:
+            raise FieldError(
+                "DCMotor", "no_load_current_a", f"expected a current >= 0, found {self.no_load_current_a!r}"
             )
 
     @classmethod
@@ -503,13 +508,20 @@ class Supply:
     current_limit_a: float | None = None
 
     def __post_init__(self) -> None:
-        if not (self.voltage_v > 0 and self.tether_resistance_ohm >= 0 and self.capacitor_uf > 0):
-            raise InputError(
-                f"supply: expected voltage_v > 0, tether resistance >= 0, capacitor_uf > 0, found "
-                f"{self.voltage_v!r}, {self.tether_resistance_ohm!r}, {self.capacitor_uf!r}"
-            )
-        if self.current_limit_a is not None and not self.current_limit_a > 0:
-            raise InputError(f"supply: expected a positive current_limit_a, found {self.current_limit_a!r}")
+        for name, ok, want in (
+            ("voltage_v", self.voltage_v > 0, "a positive voltage"),
+            ("tether_resistance_ohm", self.tether_resistance_ohm >= 0, "a resistance >= 0"),
+            ("capacitor_uf", self.capacitor_uf > 0, "a positive capacitance"),
+            ("pwm_hz", self.pwm_hz > 0, "a positive frequency"),
+            ("logic_power_w", self.logic_power_w >= 0, "a power >= 0"),
+            (
+                "current_limit_a",
+                self.current_limit_a is None or self.current_limit_a > 0,
+                "a positive current",
+            ),
+        ):
+            if not ok:
+                raise FieldError("Supply", name, f"expected {want}, found {getattr(self, name)!r}")
 
     @classmethod
     def from_robot(cls, robot: Any) -> Supply:

@@ -24,12 +24,16 @@ a list item is ``[]`` (``phase[].duration_s``).
 
 from __future__ import annotations
 
+import dataclasses
 import fnmatch
+import functools
 import math
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any
 
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
 
 
 @dataclass(frozen=True)
@@ -207,6 +211,7 @@ RUN_COST_MAX_STEPS = 2_000_000
 _INDEX = re.compile(r"\[\d+\]")
 
 
+@functools.lru_cache(maxsize=4096)
 def range_for(root: str, name: str) -> Range | None:
     """The range of field ``name`` (dotted path) in a config built as ``root``, if listed.
 
@@ -253,6 +258,50 @@ def check_number(root: str, name: str, value: float) -> str | None:
     if abs(value) > MAX_MAGNITUDE:
         return f"expected a magnitude of at most {MAX_MAGNITUDE:g}, found {value:g}"
     return None
+
+
+def _numbers(name: str, value: Any) -> Iterator[tuple[str, float]]:
+    """The numbers of one field: itself, its list items (``name[i]``) or its table values (``name.key``)."""
+    if isinstance(value, bool):
+        return
+    if isinstance(value, int | float):
+        yield name, value
+    elif isinstance(value, list | tuple):
+        for i, item in enumerate(value):
+            yield from _numbers(f"{name}[{i}]", item)
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from _numbers(f"{name}.{key}", item)
+
+
+def check_fields(obj: Any, root: str, prefix: str = "") -> None:
+    """Refuse any number field of the config dataclass ``obj`` that the table refuses.
+
+    The one range check of every config class: each calls it from its
+    ``__post_init__`` with the config it belongs to (``root``, a key of
+    :data:`RANGES`) and its place in it (``prefix``, ``*`` for a table key,
+    ``[]`` for a list item), so a directly constructed ``Motor(...)`` is checked
+    by the same table as a robot file. Nested config objects check themselves.
+
+    Raises
+    ------
+    FieldError
+        Naming the field (inside ``obj``) and the range.
+
+    Examples
+    --------
+    >>> from trackkit.config import Propeller
+    >>> check_fields(Propeller(3, 20.0, 0.6, 0.4), "Robot", "propeller")
+    >>> Propeller(3, -5.0, 0.6, 0.4)
+    Traceback (most recent call last):
+    ...
+    trackkit.errors.FieldError: Propeller: field 'diameter_mm': expected a diameter in (0, 2000] mm, found -5
+    """
+    for f in dataclasses.fields(obj):
+        for name, value in _numbers(f.name, getattr(obj, f.name)):
+            problem = check_number(root, f"{prefix}.{name}" if prefix else name, value)
+            if problem:
+                raise FieldError(type(obj).__name__, name, problem)
 
 
 def check_run_cost(

@@ -15,7 +15,7 @@ import typing
 from pathlib import Path
 from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
 
 T = TypeVar("T")
 
@@ -87,6 +87,15 @@ def _in_range(root: str, name: str, value: Any, origin: str) -> Any:
     return value
 
 
+def _construct(tp: Any, kwargs: dict[str, Any], origin: str, name: str) -> Any:
+    """``tp(**kwargs)``; a refusal by its ``__post_init__`` gets the file and the field's full path."""
+    try:
+        return tp(**kwargs)
+    except FieldError as exc:
+        path = _field_name(name, exc.field) if exc.field else name
+        raise InputError(f"{origin}: {f'field {path!r}: ' if path else ''}{exc.problem}") from None
+
+
 def _field_name(prefix: str, name: str) -> str:
     return f"{prefix}.{name}" if prefix else name
 
@@ -137,13 +146,7 @@ def _convert(tp: Any, value: Any, origin: str, name: str, root: str = "") -> Any
                 raise InputError(
                     f"{origin}: field '{full}': expected {_describe(hints[fname])}, found it missing"
                 )
-        obj = tp(**kwargs)
-        check = getattr(obj, "check", None)
-        if callable(check):
-            problem = check()
-            if problem:
-                raise InputError(f"{origin}: {('field ' + repr(name) + ': ') if name else ''}{problem}")
-        return obj
+        return _construct(tp, kwargs, origin, name)
     if org in (typing.Union, types.UnionType):
         args = get_args(tp)
         if value is None and type(None) in args:

@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 from scipy.signal import savgol_filter
 
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
 from trackkit.trial import Trial, TrialMeta
 
 DEFAULT_WINDOW = 9
@@ -58,10 +58,14 @@ class Smoother:
 
     def __post_init__(self) -> None:
         if self.window < 3 or self.window % 2 == 0:
-            raise InputError(f"smoother: expected an odd window >= 3 samples, found {self.window}")
+            raise FieldError(
+                "Smoother", "window", f"expected an odd window >= 3 samples, found {self.window}"
+            )
         if not 1 <= self.polyorder < self.window:
-            raise InputError(
-                f"smoother: expected 1 <= polyorder < window ({self.window}), found {self.polyorder}"
+            raise FieldError(
+                "Smoother",
+                "polyorder",
+                f"expected 1 <= polyorder < window ({self.window}), found {self.polyorder}",
             )
 
     @classmethod

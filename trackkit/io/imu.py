@@ -54,7 +54,8 @@ import pandas as pd
 from trackkit.bundled import bundled_path
 from trackkit.config import Robot, load_robot, nose_up_rate_axis
 from trackkit.constants import G_M_S2
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
+from trackkit.ranges import check_fields
 from trackkit.schema import build, read_toml
 from trackkit.trial import check_time
 
@@ -87,23 +88,35 @@ class ImuProfile:
     units: dict[str, str] = field(default_factory=dict)
     axes: str | None = None
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "ImuProfile")
         if self.decimal not in (".", ",", "auto"):
-            return f"expected decimal '.', ',' or 'auto', found {self.decimal!r}"
+            raise FieldError(
+                "ImuProfile", "decimal", f"expected decimal '.', ',' or 'auto', found {self.decimal!r}"
+            )
         if self.header_rows < 0:
-            return f"expected header_rows >= 0, found {self.header_rows}"
+            raise FieldError(
+                "ImuProfile", "header_rows", f"expected header_rows >= 0, found {self.header_rows}"
+            )
         unknown = sorted(set(self.columns) - set(CHANNELS) - set(REFERENCE_CHANNELS))
         if unknown:
-            return f"expected columns for {list(CHANNELS + REFERENCE_CHANNELS)}, found unknown {unknown}"
+            raise FieldError(
+                "ImuProfile",
+                "columns",
+                f"expected columns for {list(CHANNELS + REFERENCE_CHANNELS)}, found unknown {unknown}",
+            )
         quat = [c for c in ("qw", "qx", "qy", "qz") if c in self.columns]
         if quat and len(quat) != 4:
-            return f"expected all of qw, qx, qy, qz for a reference quaternion, found only {quat}"
+            raise FieldError(
+                "ImuProfile",
+                "columns",
+                f"expected all of qw, qx, qy, qz for a reference quaternion, found only {quat}",
+            )
         for key, unit in self.units.items():
             try:
                 unit_scale(key, unit)
             except InputError as exc:
-                return str(exc)
-        return None
+                raise FieldError("ImuProfile", "units", str(exc)) from None
 
 
 @dataclass(frozen=True)
@@ -221,11 +234,10 @@ def profile_from_options(
         changes["decimal"] = decimal
     if header_rows is not None:
         changes["header_rows"] = header_rows
-    prof = replace(prof, **changes)
-    problem = prof.check()
-    if problem:
-        raise InputError(f"IMU profile {prof.name!r}: {problem}")
-    return prof
+    try:
+        return replace(prof, **changes)
+    except FieldError as exc:
+        raise InputError(f"IMU profile {prof.name!r}: {exc.problem}") from None
 
 
 def unit_scale(channel: str, unit: str) -> float:
