@@ -46,6 +46,7 @@ if TYPE_CHECKING:
     from trackkit.analysis.leap import SideMetrics
     from trackkit.analysis.sine import SineMetrics
     from trackkit.analysis.step import StepMetrics
+    from trackkit.analysis.swim import TopMetrics
     from trackkit.analysis.taps import TapMetrics
 
 #: Bundled sample folders (below ``datasets/``) and the suffixes their names may omit.
@@ -272,9 +273,9 @@ class SimResult:
         The side-view track (``source="sim"``).
     telemetry : Trial
         The simulated 14-field log, decoded like a real one (``source="telemetry"``).
-    metrics : SideMetrics
-        The track's side metrics (``leap_height_bl``, ...; read like a dict, definitions in
-        ``metrics.definitions``).
+    metrics : SideMetrics or TopMetrics
+        The track's side metrics (``leap_height_bl``, ...; a top-view protocol: swim metrics),
+        read like a dict; the definitions are ``metrics.definitions``.
     events : dict
         Event times, phases, timeouts (see :class:`sim2d.runner.SimResult`).
     run : sim2d.runner.SimResult
@@ -283,7 +284,7 @@ class SimResult:
 
     track: Trial
     telemetry: Trial
-    metrics: SideMetrics
+    metrics: SideMetrics | TopMetrics | None
     events: dict[str, Any]
     run: Any
 
@@ -291,7 +292,7 @@ class SimResult:
         """The JSON of ``trackkit sim --json``: protocol, metrics, events, truth."""
         return {
             "protocol": self.run.protocol.name,
-            "metrics": with_definitions(self.metrics),
+            "metrics": with_definitions(self.metrics) if self.metrics is not None else {},
             "events": self.events,
             "truth": self.run.truth,
         }

@@ -837,7 +837,7 @@ def metric_table(ma: dict[str, float | None], mb: dict[str, float | None]) -> di
 
 
 # ----------------------------------------------------------------------------- the comparison
-@dataclass
+@dataclass(frozen=True)
 class Comparison:
     """The result of :func:`compare`; :meth:`to_dict` gives the documented JSON.
 
