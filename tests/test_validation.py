@@ -33,6 +33,7 @@ from trackkit.errors import FieldError, InputError
 from trackkit.io.imu import ImuProfile
 from trackkit.motor import DCMotor
 from trackkit.motor import Supply as BusSupply
+from trackkit.trial import TrialMeta
 
 ROBOT = load_robot()
 
@@ -67,6 +68,9 @@ BAD = [
     (lambda: RunSpec("a.csv", 3, diameter_mm=0.0), "diameter_mm"),
     (lambda: DynoSettings(spike_window=4), "spike_window"),
     (lambda: ImuProfile(header_rows=-1), "header_rows"),
+    (lambda: TrialMeta(source="camera"), "source"),
+    (lambda: TrialMeta(source="video", fps=0.0), "fps"),
+    (lambda: TrialMeta(body_length_mm=-65.0), "body_length_mm"),
 ]
 
 

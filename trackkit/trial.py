@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from trackkit.atomic import atomic_path, write_json
-from trackkit.errors import InputError, where
+from trackkit.errors import FieldError, InputError, where
 
 #: Documented columns: name -> (unit, description). Other columns are allowed
 #: if their names are lower-case identifiers; names should end with a unit.
@@ -166,16 +167,23 @@ class TrialMeta:
             raise InputError(
                 f"{origin}: expected trial metadata keys {sorted(names)}, found unknown {unknown}"
             )
-        meta = cls(**data)
-        meta.validate(origin)
-        return meta
+        try:
+            return cls(**data)
+        except FieldError as exc:
+            raise InputError(f"{origin}: field {exc.field!r}: {exc.problem}") from None
 
-    def validate(self, origin: str = "<metadata>") -> None:
-        """Check the source and view names."""
+    def __post_init__(self) -> None:
         if self.source not in SOURCES:
-            raise InputError(f"{origin}: expected source in {sorted(SOURCES)}, found {self.source!r}")
+            raise FieldError(
+                "TrialMeta", "source", f"expected source in {sorted(SOURCES)}, found {self.source!r}"
+            )
         if self.view is not None and self.view not in VIEWS:
-            raise InputError(f"{origin}: expected view in {sorted(VIEWS)}, found {self.view!r}")
+            raise FieldError("TrialMeta", "view", f"expected view in {sorted(VIEWS)}, found {self.view!r}")
+        for name in ("fps", "body_length_mm"):
+            value = getattr(self, name)
+            number = isinstance(value, int | float) and not isinstance(value, bool)
+            if value is not None and not (number and math.isfinite(value) and value > 0):
+                raise FieldError("TrialMeta", name, f"expected a positive finite number, found {value!r}")
 
 
 @dataclass
@@ -262,11 +270,13 @@ def make_trial(
     >>> make_trial(pd.DataFrame({"t_s": [0.0, 0.1]}), source="sim").meta.source
     'sim'
     """
-    if meta is None:
-        meta = TrialMeta(**meta_fields)
-    elif meta_fields:
-        meta = dataclasses.replace(meta, **meta_fields)
-    meta.validate(origin)
+    try:  # TrialMeta checks itself when built
+        if meta is None:
+            meta = TrialMeta(**meta_fields)
+        elif meta_fields:
+            meta = dataclasses.replace(meta, **meta_fields)
+    except FieldError as exc:
+        raise InputError(f"{origin}: field {exc.field!r}: {exc.problem}") from None
     frame = data.copy() if copy else data
     for name in frame.columns:
         if not isinstance(name, str) or not _NAME.match(name):
