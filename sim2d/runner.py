@@ -53,6 +53,7 @@ from trackkit.errors import InputError
 from trackkit.geometry import hull_outline_mm
 from trackkit.procs import check_signals, deferring_signals
 from trackkit.ranges import check_run_cost
+from trackkit.results import with_definitions
 from trackkit.trial import Trial, make_trial
 
 
@@ -365,12 +366,12 @@ def simulate(
         extra={"seed": seed, "dt_s": loop_dt, "substeps": n_sub, "mount": protocol.mount},
     )
     telemetry = pd.DataFrame(tele, columns=list(TELEMETRY_FIELDS))
-    result_metrics: dict[str, Any] = {}
+    result_metrics = None
     if metrics:
-        from trackkit.analysis.leap import side_metrics
+        from trackkit.analysis.leap import leap_metrics
         from trackkit.geometry import hull_outline_mm
 
-        result_metrics = side_metrics(
+        result_metrics = leap_metrics(
             trial, body_length_mm=bl, waterline_z_mm=0.0, outline_mm=hull_outline_mm(robot.hull.side)
         )  # flight_g_m_s2 over the samples with the whole hull above the water line
     truth = truth_figures(trial, events, robot)
@@ -488,7 +489,7 @@ def write_outputs(result: SimResult, out_dir: str | Path, *, render: bool = Fals
         "track": write_trial(result.track, out / "track.csv"),
         "telemetry": write_telemetry(result.telemetry, out / "telemetry.csv"),
     }
-    doc = dict(result.metrics)
+    doc = with_definitions(result.metrics) if result.metrics is not None else {}
     doc["events"] = result.events
     doc["truth"] = result.truth
     doc["sim"] = {

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
 from trackkit.cli.common import JsonOpt, OutOpt, RobotOpt, command
 from trackkit.cli.telemetry_common import ProtocolOpt, emit, load_logs, load_protocol_option
+from trackkit.errors import InputError
 
 
 def register(app: typer.Typer) -> None:
@@ -39,12 +40,11 @@ def replay(
     differences (the yaw estimate is not logged: the rudder replay cannot resync).
     """
     from trackkit.analysis.replay import replay as run_replay
-    from trackkit.errors import InputError
 
     if tilt_gate is not None and not tilt_gate > 0:
         raise InputError(f"--tilt-gate: expected a positive angle in deg, found {tilt_gate}")
     proto = load_protocol_option(protocol)
     rob, trials, names = load_logs(logs, robot)
-    gate = "config" if tilt_gate is None else tilt_gate
+    gate: float | Literal["config"] = "config" if tilt_gate is None else tilt_gate
     results = [run_replay(tr, rob, protocol=proto, tilt_gate_deg=gate, resync=resync) for tr in trials]
     emit("replay", trials, results, names, json=json, out=out)
