@@ -56,7 +56,7 @@ def test_tracker_resolves_options_once_into_a_copy():
     assert t.bl_px == pytest.approx(1.4 * ROBOT.body.length_mm)
     assert TrackerExported is Tracker
     with pytest.raises(dataclasses.FrozenInstanceError):
-        t.options.view = "top"  # type: ignore[misc]
+        t.options.view = "top"
 
 
 # ----------------------------------------------------------------------------- footprint
