@@ -173,6 +173,269 @@ def headline_figures(run: Any) -> tuple[dict[str, float], dict[str, SimResult]]:
     return out, runs
 
 
+class _Table:
+    """The table being built: the run helper, the rows and the details (one per :func:`paper_table`)."""
+
+    def __init__(self, robot_path: str | Path | None, sets: dict[str, Any], seed: int):
+        self.robot_path, self.sets, self.seed = robot_path, sets, seed
+        self.rows: list[dict[str, Any]] = []
+        self.details: dict[str, Any] = {}
+
+    def load(
+        self, name: str, case: str | None = None, extra: dict[str, Any] | None = None
+    ) -> tuple[Any, Any]:
+        """Protocol and robot of a bundled protocol, with the table's and the row's overrides."""
+        return load_run(name, case=case, robot_path=self.robot_path, sets={**self.sets, **(extra or {})})
+
+    def run(self, name: str, case: str | None = None, extra: dict[str, Any] | None = None) -> SimResult:
+        protocol, robot = self.load(name, case, extra)
+        # the side-view metrics only where a row reads them (the leap); the rest read track and truth
+        return simulate(protocol, robot, seed=self.seed, metrics=name in ("leap", "water_exit"))
+
+    def row(self, key, figure, published, simulated, pct, point, protocol, published_text=None,
+            kind="prediction", target=None, within=None) -> dict[str, Any]:  # fmt: skip
+        self.rows.append(
+            {
+                "key": key,
+                "figure": figure,
+                "published": published_text if published_text is not None else published,
+                "simulated": simulated,
+                "pct_diff": pct,
+                "target": target if target is not None else "+- 25 %",
+                "within_target": bool(within) if within is not None else bool(abs(pct) <= 25),
+                "point_and_instant": point,
+                "protocol": protocol,
+                "kind": kind,
+            }
+        )
+        return self.rows[-1]
+
+
+def _target_rows(tb: _Table, sensitivity: bool) -> dict[str, SimResult]:
+    """The issue's target rows (:data:`TARGETS`) with their sensitivity columns; returns the runs."""
+    figures, runs = headline_figures(tb.run)
+    sens: dict[str, dict[str, float]] = {}
+    if sensitivity:
+        for label, key in SENSITIVITY:
+            for factor, tag in ((0.9, "-10"), (1.1, "+10")):
+                values, _ = headline_figures(lambda n, c, e, key=key, f=factor: tb.run(n, c, {**e, key: f}))
+                sens[f"{label}_{tag}"] = values
+        # and without the tether (the free robot): how much of each figure the tether model carries
+        sens["tether_off"], _ = headline_figures(lambda n, c, e: tb.run(n, c, {**e, "tether.enabled": False}))
+    for key, figure, published, lo, hi, target, point, protocol in TARGETS:
+        value = figures[key]
+        if isinstance(published, str):
+            edge = lo if value < lo else (hi if value > hi else value)
+            pct = _pct(value, edge)
+        else:  # the plain difference to the published value; within_target carries the tolerance
+            pct = _pct(value, published)
+        r = tb.row(key, figure, published, value, pct, point, protocol, target=target,
+                   within=bool(lo <= value <= hi))  # fmt: skip
+        if sens:
+            r["sensitivity"] = {tag: values[key] for tag, values in sens.items()}
+            if key.startswith("leap_"):
+                lo_t, hi_t = sens["thrust_-10"][key], sens["thrust_+10"][key]
+                r["monotonic_in_thrust"] = bool(lo_t < value < hi_t)
+                r["within_target"] = r["within_target"] and r["monotonic_in_thrust"]
+    details = tb.details
+    leap, ex, field = runs["leap"], runs["water_exit"], runs["surface_start"]
+    details["leap"] = {"metrics": _clean(leap.metrics), "truth": leap.truth, "events": leap.events}
+    details["water_exit"] = {"metrics": _clean(ex.metrics), "truth": ex.truth, "events": ex.events}
+    details["water_exit_surface_start"] = {"metrics": _clean(field.metrics), "truth": field.truth,
+                                           "events": field.events}  # fmt: skip
+    for target in (30, 60, 90):
+        res = runs[f"up{target}"]
+        details[f"pitch_up_up{target}"] = {
+            "reach_s": figures[f"pitch_up_s_{target}"],
+            "max_pitch_deg": float(res.track.column("pitch_deg").max()),
+        }
+    details["sensitivity"] = sens
+    return runs
+
+
+def _speed_rows(tb: _Table) -> SimResult:
+    """The current hull's free-swimming speed (reference), the drag build-up and the speed budget.
+
+    Returns the current hull's ``sine_free/A10_f0.5`` run (its RMSE row reuses it).
+    """
+    from sim2d.fluid import drag_buildup
+
+    _, robot = tb.load("leap")
+    tb.details["drag_buildup"] = drag_buildup(robot)
+    # the current hull's free-swimming speed (the paper's speed runs used the earlier hull)
+    sw_now = tb.run("sine_free", "A10_f0.5")
+    d = sw_now.track.data
+    now = float(d.loc[d["phase"] == "SINE", "speed_bl_s"].max())
+    tb.row(
+        "cruise_speed_bl_s_current_hull", "free-swimming speed at 24 %, current hull (BL/s)", "4-6", now,
+        _pct(now, 4.0 if now < 4.0 else (6.0 if now > 6.0 else now)),
+        "body centre, peak speed over the SINE phase, the current hull's CFD Cd (paper: earlier hull)",
+        "sine_free/A10_f0.5", kind="reference", target="4-6 (measured with the earlier hull)",
+        within=4.0 <= now <= 6.0,
+    )  # fmt: skip
+    tb.details["speed_budget"] = _speed_budget(tb)
+    return sw_now
+
+
+#: the thrust models of the speed budget: the robot's default, and the electrics on the 16 V bus
+SPEED_MODELS = (("default", {}), ("electric_16v", {"supply.thrust_model": "electric"}))
+
+
+def _speed_budget(tb: _Table) -> dict[str, list[dict[str, Any]]]:
+    """Steady speeds and the force factor each published speed implies (:mod:`sim2d.speed`), per thrust model.
+
+    The factor on all drag (or 1 / factor on all thrust) that would put the
+    steady speed at the published one: the cruise at 24 % with the earlier hull
+    (4 and 6 BL/s, the range's ends) and the top speed at full duty.
+    """
+    from sim2d.speed import speed_budget
+
+    out = {}
+    for label, extra in SPEED_MODELS:
+        _, rect = tb.load("cruise", None, {**extra, **RECT_HULL})
+        _, now = tb.load("cruise", None, extra)
+        out[label] = speed_budget(
+            [("cruise_speed_bl_s (4)", rect, 0.24, 4.0), ("cruise_speed_bl_s (6)", rect, 0.24, 6.0),
+             ("top_speed_bl_s", now, 1.0, 13.9)],
+            now.body.length_mm,
+        )  # fmt: skip
+    return out
+
+
+def _sine_rows(tb: _Table, sw_now: SimResult) -> None:
+    """Pivot sine amplitude ratios and RMSE, free-swimming sine RMSE."""
+    from trackkit.analysis.sine import sine_metrics
+    from trackkit.io.telemetry import telemetry_trial
+
+    details = tb.details
+    for case in ("A10_f0.33", "A20_f0.33", "A30_f0.33", "A20_f0.2"):
+        res = tb.run("sine_pivot", case)
+        sm = sine_metrics(telemetry_trial(res.telemetry, res.robot), protocol=res.protocol)
+        ratio = sm["amplitude_ratio"]
+        edge = 0.88 if ratio < 0.88 else (0.96 if ratio > 0.96 else ratio)
+        details[f"sine_pivot_{case}"] = {k: sm[k] for k in ("amplitude_ratio", "phase_deg", "rmse_pct")}
+        tb.row(
+            f"pivot_sine_ratio_{case}", f"pivot sine ratio {case}", "0.88-0.96", ratio, _pct(ratio, edge),
+            "estimate vs command, IEEE 1057 fit after the first period", f"sine_pivot/{case}",
+            target="0.88-0.96 +- 25 %",
+        )  # fmt: skip
+    worst = max(
+        details[f"sine_pivot_{c}"]["rmse_pct"] for c in ("A10_f0.33", "A20_f0.33", "A30_f0.33", "A20_f0.2")
+    )
+    tb.row(
+        "pivot_sine_rmse_pct_worst", "pivot sine RMSE, worst of 0.2-0.33 Hz (% of A)", 11.0, worst,
+        0.0 if worst <= 11.0 else _pct(worst, 11.0),
+        "estimate - command over the fit window", "sine_pivot", published_text="<= 11",
+    )  # fmt: skip
+    res = tb.run("sine_pivot", "A20_f1")
+    sm = sine_metrics(telemetry_trial(res.telemetry, res.robot), protocol=res.protocol)
+    details["sine_pivot_A20_f1"] = {k: sm[k] for k in ("amplitude_ratio", "phase_deg", "rmse_pct")}
+    tb.row(
+        "pivot_sine_rmse_pct_1hz", "pivot sine RMSE at 1 Hz (% of A)", 30.0, sm["rmse_pct"],
+        _pct(sm["rmse_pct"], 30.0), "estimate - command over the fit window", "sine_pivot/A20_f1",
+    )  # fmt: skip
+    for case, published in (("A10_f0.5", 1.47), ("A10_f1", 4.15)):
+        res = sw_now if case == "A10_f0.5" else tb.run("sine_free", case)
+        sm = sine_metrics(telemetry_trial(res.telemetry, res.robot), protocol=res.protocol)
+        details[f"sine_free_{case}"] = {k: sm[k] for k in ("amplitude_ratio", "phase_deg", "rmse_deg")}
+        tb.row(
+            f"free_sine_rmse_deg_{case}", f"free sine RMSE {case} (deg)", published, sm["rmse_deg"],
+            _pct(sm["rmse_deg"], published),
+            "estimate - command over the fit window (paper: earlier hull, mean of 5)", f"sine_free/{case}",
+        )  # fmt: skip
+    d = sw_now.track.data
+    details["sine_free_A10_f0.5"]["peak_speed_bl_s"] = float(d.loc[d["phase"] == "SINE", "speed_bl_s"].max())
+
+
+def _tap_rows(tb: _Table) -> None:
+    """The tap swing: uncontrolled (the impulse's calibration) and controlled (a prediction)."""
+    taps = {}
+    for case in ("uncontrolled", "controlled"):
+        res = tb.run("taps", case)
+        taps[case] = tap_excursions_deg(res)
+        tb.details[f"taps_{case}"] = {"excursions_deg": taps[case]}
+    unc, ctl = float(np.mean(taps["uncontrolled"])), float(np.mean(taps["controlled"]))
+    tb.row(
+        "tap_swing_uncontrolled_deg", "tap swing uncontrolled (deg)", 12.0, unc, _pct(unc, 12.0),
+        "estimate, max |change from pre-tap rest| to the next tap, mean of 3 (tap impulse calibrated here)",
+        "taps/uncontrolled", kind="calibration",
+    )  # fmt: skip
+    tb.row(
+        "tap_excursion_controlled_deg", "tap excursion controlled (deg)", 3.0, ctl, _pct(ctl, 3.0),
+        "estimate, max |change from pre-tap rest| to the next tap, mean of 3 (prediction)", "taps/controlled",
+    )  # fmt: skip
+
+
+def _estimate_rows(tb: _Table, field: SimResult) -> None:
+    """The paper's 4 BL estimate and the effects that separate it from the field exit, one at a time."""
+    from sim2d.thrusters import ConstantThrust
+    from trackkit.motor import DCMotor
+    from trackkit.motor import bollard as bench_bollard
+    from trackkit.propeller import G_M_S2
+    from trackkit.report.propeller import PAPER_MEASURED_GF
+
+    f = field.truth
+    tb.row(
+        "paper_estimate_bl", "paper's estimate (BL)", 4.0, f["com_apex_bl"], _pct(f["com_apex_bl"], 4.0),
+        "same run as the field exit; the estimate: T/W 4.7, 1 BL run-up, no added mass, bollard thrust",
+        "water_exit/surface_start", kind="reference", target="reference",
+    )  # fmt: skip
+    protocol, robot = tb.load("water_exit", "surface_start")
+    # the estimate's thrust is the bench's (78.9 gf at ~4.8 V: T/W 4.7), not the robot's 16 V bus at full duty
+    prop = robot.propeller
+    bench_gf = PAPER_MEASURED_GF.get((prop.blades, prop.diameter_mm))
+    if bench_gf is None:
+        bench_gf = bench_bollard(prop, DCMotor.from_config(robot.motor), 4.8).thrust_gf
+    bollard = bench_gf / 1000 * G_M_S2
+    hull_only = {"hydro.appendages": {}, "tether.enabled": False}  # the estimate's drag: the CFD hull's
+    steps = [
+        ("estimate's assumptions (bollard thrust, hull drag only, no added mass, no ventilation)",
+         {**hull_only, "hydro.added_mass_scale": 0.0, "hydro.ventilation_depth_ratio": 0.0},
+         ConstantThrust(bollard)),
+        ("+ added mass", {**hull_only, "hydro.ventilation_depth_ratio": 0.0}, ConstantThrust(bollard)),
+        ("+ thrust falling with advance ratio (B-series)",
+         {**hull_only, "hydro.ventilation_depth_ratio": 0.0}, None),
+        ("+ ventilation near the surface", hull_only, None),
+        ("+ rudder, hubs, gaps and tether drag (default robot)", {}, None),
+    ]  # fmt: skip
+    breakdown = []
+    for label, extra, thrust in steps:
+        _, rob = tb.load("water_exit", "surface_start", extra)
+        res = simulate(protocol, rob, seed=tb.seed, thrust=thrust)
+        breakdown.append({"step": label, "com_apex_bl": res.truth["com_apex_bl"],
+                          "com_up_speed_m_s": res.truth["com_up_speed_m_s"]})  # fmt: skip
+    tb.details["estimate_breakdown"] = breakdown
+    for i, item in enumerate(breakdown):
+        ref = 4.0 if i == 0 else 2.8
+        tb.row(
+            f"estimate_step_{i}", f"  {item['step']}", ref, item["com_apex_bl"],
+            _pct(item["com_apex_bl"], ref),
+            "CoM apex, surface start (vs 4 BL for the first line, 2.8 BL for the others)",
+            "water_exit/surface_start", kind="reference", target="reference",
+        )  # fmt: skip
+
+
+def _rows_text(rows: list[dict[str, Any]]) -> list[dict[str, str]]:
+    """The rows formatted for Markdown."""
+    return [
+        {
+            "key": r["key"],
+            "figure": r["figure"].strip(),
+            "published": r["published"] if isinstance(r["published"], str) else f"{r['published']:g}",
+            "simulated": f"{r['simulated']:.3g}",
+            "diff %": "" if r["pct_diff"] != r["pct_diff"] else f"{r['pct_diff']:+.0f}",
+            "target": r["target"],
+            "ok": "yes" if r["within_target"] else "no",
+            "T-10/T+10/D-10/D+10/no tether": (
+                "/".join(f"{r['sensitivity'][t]:.3g}" for t in SENSITIVITY_TAGS) if "sensitivity" in r else ""
+            ),
+            "kind": r["kind"],
+            "point / instant": r["point_and_instant"],
+        }
+        for r in rows
+    ]  # fmt: skip
+
+
 def paper_table(
     *,
     robot_path: str | Path | None = None,
@@ -194,223 +457,34 @@ def paper_table(
         at ×0.9 and ×1.1 (``thrust_-10``, ``thrust_+10``, ``drag_-10``,
         ``drag_+10``) and with the tether off (``tether_off``); the leap rows add
         ``monotonic_in_thrust``. Also
-        ``rows_text`` (formatted), ``details`` (per-run metrics, the drag build-up)
-        and ``notes`` (the remaining gaps and why).
+        ``rows_text`` (formatted), ``details`` (per-run metrics, the drag build-up,
+        the ``speed_budget`` of :func:`_speed_budget`) and ``notes`` (the
+        remaining gaps and why).
 
     Notes
     -----
     About 60 simulations (20 without ``sensitivity``); tested in ``tests/test_sim_paper.py``.
+    The steps, in row order: :func:`_target_rows`, :func:`_speed_rows`,
+    :func:`_sine_rows`, :func:`_tap_rows`, :func:`_estimate_rows`, then the yaw
+    rows of :func:`sim2d.yaw_report.yaw_rows`.
     """
-    from sim2d.fluid import drag_buildup
-    from trackkit.analysis.sine import sine_metrics
-    from trackkit.io.telemetry import telemetry_trial
-
     sets = sets or {}
     bad = [k for k in sets if k.split(".", 1)[0] in ("phase", "initial", "protocol")]
     if bad:
         raise InputError(f"paper: expected robot overrides only (bundled protocols), found {bad}")
-
-    def run(name: str, case: str | None = None, extra: dict[str, Any] | None = None) -> SimResult:
-        protocol, robot = load_run(name, case=case, robot_path=robot_path, sets={**sets, **(extra or {})})
-        # the side-view metrics only where a row reads them (the leap); the rest read track and truth
-        return simulate(protocol, robot, seed=seed, metrics=name in ("leap", "water_exit"))
-
-    rows: list[dict[str, Any]] = []
-    details: dict[str, Any] = {}
-
-    def row(key, figure, published, simulated, pct, point, protocol, published_text=None, kind="prediction",
-            target=None, within=None):  # fmt: skip
-        rows.append(
-            {
-                "key": key,
-                "figure": figure,
-                "published": published_text if published_text is not None else published,
-                "simulated": simulated,
-                "pct_diff": pct,
-                "target": target if target is not None else "+- 25 %",
-                "within_target": bool(within) if within is not None else bool(abs(pct) <= 25),
-                "point_and_instant": point,
-                "protocol": protocol,
-                "kind": kind,
-            }
-        )
-
-    figures, runs = headline_figures(run)
-    sens: dict[str, dict[str, float]] = {}
-    if sensitivity:
-        for label, key in SENSITIVITY:
-            for factor, tag in ((0.9, "-10"), (1.1, "+10")):
-                values, _ = headline_figures(lambda n, c, e, key=key, f=factor: run(n, c, {**e, key: f}))
-                sens[f"{label}_{tag}"] = values
-        # and without the tether (the free robot): how much of each figure the tether model carries
-        sens["tether_off"], _ = headline_figures(lambda n, c, e: run(n, c, {**e, "tether.enabled": False}))
-    for key, figure, published, lo, hi, target, point, protocol in TARGETS:
-        value = figures[key]
-        if isinstance(published, str):
-            edge = lo if value < lo else (hi if value > hi else value)
-            pct = _pct(value, edge)
-        else:  # the plain difference to the published value; within_target carries the tolerance
-            pct = _pct(value, published)
-        row(key, figure, published, value, pct, point, protocol, target=target,
-            within=bool(lo <= value <= hi))  # fmt: skip
-        if sens:
-            rows[-1]["sensitivity"] = {tag: values[key] for tag, values in sens.items()}
-            if key.startswith("leap_"):
-                lo_t, hi_t = sens["thrust_-10"][key], sens["thrust_+10"][key]
-                rows[-1]["monotonic_in_thrust"] = bool(lo_t < value < hi_t)
-                rows[-1]["within_target"] = rows[-1]["within_target"] and rows[-1]["monotonic_in_thrust"]
-    leap, ex, field = runs["leap"], runs["water_exit"], runs["surface_start"]
-    details["leap"] = {"metrics": _clean(leap.metrics), "truth": leap.truth, "events": leap.events}
-    details["water_exit"] = {"metrics": _clean(ex.metrics), "truth": ex.truth, "events": ex.events}
-    details["water_exit_surface_start"] = {"metrics": _clean(field.metrics), "truth": field.truth,
-                                           "events": field.events}  # fmt: skip
-    for target in (30, 60, 90):
-        res = runs[f"up{target}"]
-        details[f"pitch_up_up{target}"] = {
-            "reach_s": figures[f"pitch_up_s_{target}"],
-            "max_pitch_deg": float(res.track.column("pitch_deg").max()),
-        }
-    details["sensitivity"] = sens
-    _, robot = load_run("leap", robot_path=robot_path, sets=sets)
-    details["drag_buildup"] = drag_buildup(robot)
-
-    # the current hull's free-swimming speed (the paper's speed runs used the earlier hull)
-    sw_now = run("sine_free", "A10_f0.5")
-    d = sw_now.track.data
-    now = float(d.loc[d["phase"] == "SINE", "speed_bl_s"].max())
-    row(
-        "cruise_speed_bl_s_current_hull", "free-swimming speed at 24 %, current hull (BL/s)", "4-6", now,
-        _pct(now, 4.0 if now < 4.0 else (6.0 if now > 6.0 else now)),
-        "body centre, peak speed over the SINE phase, the current hull's CFD Cd (paper: earlier hull)",
-        "sine_free/A10_f0.5", kind="reference", target="4-6 (measured with the earlier hull)",
-        within=4.0 <= now <= 6.0,
-    )  # fmt: skip
-
-    for case in ("A10_f0.33", "A20_f0.33", "A30_f0.33", "A20_f0.2"):
-        res = run("sine_pivot", case)
-        sm = sine_metrics(telemetry_trial(res.telemetry, res.robot), protocol=res.protocol)
-        ratio = sm["amplitude_ratio"]
-        edge = 0.88 if ratio < 0.88 else (0.96 if ratio > 0.96 else ratio)
-        details[f"sine_pivot_{case}"] = {k: sm[k] for k in ("amplitude_ratio", "phase_deg", "rmse_pct")}
-        row(
-            f"pivot_sine_ratio_{case}", f"pivot sine ratio {case}", "0.88-0.96", ratio, _pct(ratio, edge),
-            "estimate vs command, IEEE 1057 fit after the first period", f"sine_pivot/{case}",
-            target="0.88-0.96 +- 25 %",
-        )  # fmt: skip
-    worst = max(
-        details[f"sine_pivot_{c}"]["rmse_pct"] for c in ("A10_f0.33", "A20_f0.33", "A30_f0.33", "A20_f0.2")
-    )
-    row(
-        "pivot_sine_rmse_pct_worst", "pivot sine RMSE, worst of 0.2-0.33 Hz (% of A)", 11.0, worst,
-        0.0 if worst <= 11.0 else _pct(worst, 11.0),
-        "estimate - command over the fit window", "sine_pivot", published_text="<= 11",
-    )  # fmt: skip
-    res = run("sine_pivot", "A20_f1")
-    sm = sine_metrics(telemetry_trial(res.telemetry, res.robot), protocol=res.protocol)
-    details["sine_pivot_A20_f1"] = {k: sm[k] for k in ("amplitude_ratio", "phase_deg", "rmse_pct")}
-    row(
-        "pivot_sine_rmse_pct_1hz", "pivot sine RMSE at 1 Hz (% of A)", 30.0, sm["rmse_pct"],
-        _pct(sm["rmse_pct"], 30.0), "estimate - command over the fit window", "sine_pivot/A20_f1",
-    )  # fmt: skip
-    for case, published in (("A10_f0.5", 1.47), ("A10_f1", 4.15)):
-        res = sw_now if case == "A10_f0.5" else run("sine_free", case)
-        sm = sine_metrics(telemetry_trial(res.telemetry, res.robot), protocol=res.protocol)
-        details[f"sine_free_{case}"] = {k: sm[k] for k in ("amplitude_ratio", "phase_deg", "rmse_deg")}
-        row(
-            f"free_sine_rmse_deg_{case}", f"free sine RMSE {case} (deg)", published, sm["rmse_deg"],
-            _pct(sm["rmse_deg"], published),
-            "estimate - command over the fit window (paper: earlier hull, mean of 5)", f"sine_free/{case}",
-        )  # fmt: skip
-    details["sine_free_A10_f0.5"]["peak_speed_bl_s"] = now
-
-    taps = {}
-    for case in ("uncontrolled", "controlled"):
-        res = run("taps", case)
-        taps[case] = tap_excursions_deg(res)
-        details[f"taps_{case}"] = {"excursions_deg": taps[case]}
-    unc, ctl = float(np.mean(taps["uncontrolled"])), float(np.mean(taps["controlled"]))
-    row(
-        "tap_swing_uncontrolled_deg", "tap swing uncontrolled (deg)", 12.0, unc, _pct(unc, 12.0),
-        "estimate, max |change from pre-tap rest| to the next tap, mean of 3 (tap impulse calibrated here)",
-        "taps/uncontrolled", kind="calibration",
-    )  # fmt: skip
-    row(
-        "tap_excursion_controlled_deg", "tap excursion controlled (deg)", 3.0, ctl, _pct(ctl, 3.0),
-        "estimate, max |change from pre-tap rest| to the next tap, mean of 3 (prediction)", "taps/controlled",
-    )  # fmt: skip
-
-    f = field.truth
-    row(
-        "paper_estimate_bl", "paper's estimate (BL)", 4.0, f["com_apex_bl"], _pct(f["com_apex_bl"], 4.0),
-        "same run as the field exit; the estimate: T/W 4.7, 1 BL run-up, no added mass, bollard thrust",
-        "water_exit/surface_start", kind="reference", target="reference",
-    )  # fmt: skip
-    # what separates the estimate from the measurement: the same run with the effects added one by one
-    from sim2d.thrusters import ConstantThrust
-
-    protocol, robot = load_run("water_exit", case="surface_start", robot_path=robot_path, sets=sets)
-    # the estimate's thrust is the bench's (78.9 gf at ~4.8 V: T/W 4.7), not the robot's 16 V bus at full duty
-    from trackkit.motor import DCMotor
-    from trackkit.motor import bollard as bench_bollard
-    from trackkit.propeller import G_M_S2
-    from trackkit.report.propeller import PAPER_MEASURED_GF
-
-    prop = robot.propeller
-    bench_gf = PAPER_MEASURED_GF.get((prop.blades, prop.diameter_mm))
-    if bench_gf is None:
-        bench_gf = bench_bollard(prop, DCMotor.from_config(robot.motor), 4.8).thrust_gf
-    bollard = bench_gf / 1000 * G_M_S2
-    hull_only = {"hydro.appendages": {}, "tether.enabled": False}  # the estimate's drag: the CFD hull's
-    steps = [
-        ("estimate's assumptions (bollard thrust, hull drag only, no added mass, no ventilation)",
-         {**hull_only, "hydro.added_mass_scale": 0.0, "hydro.ventilation_depth_ratio": 0.0},
-         ConstantThrust(bollard)),
-        ("+ added mass", {**hull_only, "hydro.ventilation_depth_ratio": 0.0}, ConstantThrust(bollard)),
-        ("+ thrust falling with advance ratio (B-series)",
-         {**hull_only, "hydro.ventilation_depth_ratio": 0.0}, None),
-        ("+ ventilation near the surface", hull_only, None),
-        ("+ rudder, hubs, gaps and tether drag (default robot)", {}, None),
-    ]  # fmt: skip
-    breakdown = []
-    for label, extra, thrust in steps:
-        _, rob = load_run("water_exit", case="surface_start", robot_path=robot_path, sets={**sets, **extra})
-        res = simulate(protocol, rob, seed=seed, thrust=thrust)
-        breakdown.append({"step": label, "com_apex_bl": res.truth["com_apex_bl"],
-                          "com_up_speed_m_s": res.truth["com_up_speed_m_s"]})  # fmt: skip
-    details["estimate_breakdown"] = breakdown
-    for i, item in enumerate(breakdown):
-        ref = 4.0 if i == 0 else 2.8
-        row(
-            f"estimate_step_{i}", f"  {item['step']}", ref, item["com_apex_bl"],
-            _pct(item["com_apex_bl"], ref),
-            "CoM apex, surface start (vs 4 BL for the first line, 2.8 BL for the others)",
-            "water_exit/surface_start", kind="reference", target="reference",
-        )  # fmt: skip
+    tb = _Table(robot_path, sets, seed)
+    runs = _target_rows(tb, sensitivity)
+    sw_now = _speed_rows(tb)
+    _sine_rows(tb, sw_now)
+    _tap_rows(tb)
+    _estimate_rows(tb, runs["surface_start"])
 
     from sim2d.yaw_report import yaw_rows  # turn rate, exit yaw with the loop on and off
 
-    yaw_table, details["yaw"] = yaw_rows(robot_path=robot_path, sets=sets)
-    rows.extend(yaw_table)
-
-    notes = _notes(rows, details)
-    rows_text = [
-        {
-            "key": r["key"],
-            "figure": r["figure"].strip(),
-            "published": r["published"] if isinstance(r["published"], str) else f"{r['published']:g}",
-            "simulated": f"{r['simulated']:.3g}",
-            "diff %": "" if r["pct_diff"] != r["pct_diff"] else f"{r['pct_diff']:+.0f}",
-            "target": r["target"],
-            "ok": "yes" if r["within_target"] else "no",
-            "T-10/T+10/D-10/D+10/no tether": (
-                "/".join(f"{r['sensitivity'][t]:.3g}" for t in SENSITIVITY_TAGS) if "sensitivity" in r else ""
-            ),
-            "kind": r["kind"],
-            "point / instant": r["point_and_instant"],
-        }
-        for r in rows
-    ]  # fmt: skip
-    return {"rows": rows, "rows_text": rows_text, "details": details, "notes": notes}
+    yaw_table, tb.details["yaw"] = yaw_rows(robot_path=robot_path, sets=sets)
+    tb.rows.extend(yaw_table)
+    rows, details = tb.rows, tb.details
+    return {"rows": rows, "rows_text": _rows_text(rows), "details": details, "notes": _notes(rows, details)}
 
 
 def _clean(metrics: dict[str, Any]) -> dict[str, Any]:
@@ -435,6 +509,7 @@ def _notes(rows: list[dict[str, Any]], details: dict[str, Any]) -> list[str]:
             "published speeds would need several times the thrust-to-drag ratio the paper's own thrust "
             "and CFD drag give (sim2d docs, known limits)"
         ),
+        *_budget_notes(details.get("speed_budget", {})),
         (
             "tank exit: the simulated CoM crosses the water line at "
             f"{ex['com_up_speed_m_s']:.2f} m/s, free flight from there would rise "
@@ -449,6 +524,28 @@ def _notes(rows: list[dict[str, Any]], details: dict[str, Any]) -> list[str]:
     return notes
 
 
+def _budget_notes(budget: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """One note per thrust model of the speed budget: the force factor each published speed implies."""
+    notes = []
+    for label, items in budget.items():
+        by_key = {b["key"]: b for b in items}
+        lo, hi, top = (
+            by_key[k] for k in ("cruise_speed_bl_s (6)", "cruise_speed_bl_s (4)", "top_speed_bl_s")
+        )
+        notes.append(
+            f"speed budget ({label} thrust): steady {lo['steady_bl_s']:.1f} BL/s at 24 % (earlier hull) and "
+            f"{top['steady_bl_s']:.1f} at full duty; the published speeds need all drag x "
+            f"{lo['force_factor']:.1f}-{hi['force_factor']:.1f} (4-6 BL/s) and x {top['force_factor']:.1f} "
+            "(13.9 BL/s): "
+            + (
+                "one common factor fits both, so the duty->thrust shape agrees and the gap is a force ratio"
+                if lo["force_factor"] <= top["force_factor"] <= hi["force_factor"]
+                else "no common factor fits both, so the duty->thrust shape disagrees too"
+            )
+        )
+    return notes
+
+
 def markdown(result: dict[str, Any]) -> str:
     """The table and notes as Markdown."""
     from trackkit.report.tables import markdown_table
@@ -459,9 +556,17 @@ def markdown(result: dict[str, Any]) -> str:
         parts += [
             "Drag build-up at 0 deg (CdA = Cd x area, mm^2):",
             markdown_table(
-                [{"item": b["item"], "area mm^2": f"{b['area_mm2']:.4g}", "Cd": f"{b['cd']:.3g}",
-                  "CdA mm^2": f"{b['cda_mm2']:.1f}", "share": f"{b['share']:.0%}", "source": b["source"]}
-                 for b in buildup]  # fmt: skip
+                [
+                    {
+                        "item": b["item"],
+                        "area mm^2": f"{b['area_mm2']:.4g}",
+                        "Cd": f"{b['cd']:.3g}",
+                        "CdA mm^2": f"{b['cda_mm2']:.1f}",
+                        "share": f"{b['share']:.0%}",
+                        "source": b["source"],
+                    }
+                    for b in buildup
+                ]  # fmt: skip
             ),
         ]
     return "\n\n".join(parts)
