@@ -243,10 +243,10 @@ def _target_rows(tb: _Table, sensitivity: bool) -> dict[str, SimResult]:
     details["water_exit"] = {"metrics": _clean(ex.metrics), "truth": ex.truth, "events": ex.events}
     details["water_exit_surface_start"] = {"metrics": _clean(field.metrics), "truth": field.truth,
                                            "events": field.events}  # fmt: skip
-    for target in (30, 60, 90):
-        res = runs[f"up{target}"]
-        details[f"pitch_up_up{target}"] = {
-            "reach_s": figures[f"pitch_up_s_{target}"],
+    for angle in (30, 60, 90):
+        res = runs[f"up{angle}"]
+        details[f"pitch_up_up{angle}"] = {
+            "reach_s": figures[f"pitch_up_s_{angle}"],
             "max_pitch_deg": float(res.track.column("pitch_deg").max()),
         }
     details["sensitivity"] = sens
@@ -278,7 +278,10 @@ def _speed_rows(tb: _Table) -> SimResult:
 
 
 #: the thrust models of the speed budget: the robot's default, and the electrics on the 16 V bus
-SPEED_MODELS = (("default", {}), ("electric_16v", {"supply.thrust_model": "electric"}))
+SPEED_MODELS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("default", {}),
+    ("electric_16v", {"supply.thrust_model": "electric"}),
+)
 
 
 def _speed_budget(tb: _Table) -> dict[str, list[dict[str, Any]]]:
