@@ -132,14 +132,14 @@ class Mpu6050:
         values[self._iz] = self._sz * (self._fz + values[self._iz])
         values[self._iq] = self._sq * (self._q + values[self._iq])
         values[self._ir] = self._sr * (self._r + values[self._ir])
+        a_lsb, g_lsb = self._accel_lsb, self._gyro_lsb
+        a_hi, g_hi = self._accel_max, self._gyro_max
+        a_lo, g_lo = -a_hi - 1, -g_hi - 1
         out = []
-        for i in range(6):
-            v = values[i]
-            if i < 3:
-                cap = self._accel_max
-                counts = round(v * self._accel_lsb)
-            else:
-                cap = self._gyro_max
-                counts = round(v * self._gyro_lsb)
-            out.append(int(min(max(counts, -cap - 1), cap)))
+        for v, lsb, lo, hi in (
+            (values[0], a_lsb, a_lo, a_hi), (values[1], a_lsb, a_lo, a_hi), (values[2], a_lsb, a_lo, a_hi),
+            (values[3], g_lsb, g_lo, g_hi), (values[4], g_lsb, g_lo, g_hi), (values[5], g_lsb, g_lo, g_hi),
+        ):  # fmt: skip
+            counts = round(v * lsb)
+            out.append(int(lo if counts < lo else (hi if counts > hi else counts)))
         return out[0], out[1], out[2], out[3], out[4], out[5]

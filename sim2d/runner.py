@@ -268,7 +268,11 @@ def simulate(
         check_signals(f"at t = {t:.3f} s")  # a Ctrl-C inside a pymunk callback is lost; here it stops the run
         cmd = command(ph, t - t_start, hold)
         raw = imu.sample()
-        before = copy.copy(fw)  # the pre-step firmware, to preview the next phase's output at a switch
+        limit = _phase_end_time(ph)
+        ends = limit is not None and t_start + limit <= t + loop_dt + 1e-9  # the duration ends this tick
+        # the pre-step firmware, to preview the next phase's output at a switch: only when one may
+        # come in this tick (one is due, the duration ends, or the phase waits for an event)
+        before = copy.copy(fw) if switch is not None or ends or ph.until is not None else None
         out = fw.step(t, raw, **cmd)
         est = out.pitch_est_deg
         duty = (out.duty_top_pct, out.duty_bot_pct)
@@ -285,8 +289,7 @@ def simulate(
                 f = prev_err / (prev_err - err) if prev_err is not None and prev_err > 0.0 else 1.0
                 switch = (t + f * loop_dt, "pitch_reached")  # crossing at t - dt + f dt, one loop later
             prev_err = err
-        limit = _phase_end_time(ph)
-        if limit is not None and t_start + limit <= t + loop_dt + 1e-9:
+        if ends and limit is not None:
             if switch is None or t_start + limit < switch[0]:
                 switch = (max(t_start + limit, t), "time")
         blended = False
@@ -305,6 +308,7 @@ def simulate(
             switching = switch is not None and switch[0] <= ts + h + 1e-9 and i_phase + 1 < len(phases)
             if switching:
                 nxt = phases[i_phase + 1]
+                assert before is not None  # kept whenever a switch can come in this tick (above)
                 preview = copy.copy(before).step(t, raw, **command(nxt, 0.0, est))
                 new = (preview.duty_top_pct, preview.duty_bot_pct)
                 f_old = min(max((switch[0] - ts) / h, 0.0), 1.0)

@@ -195,6 +195,9 @@ class World:
         self._thrust_n = thrust.thrust_n
         # the two motors on one shared bus (sim2d.thrusters.ElectricThrusters), when the source has it
         self._pair = thrust.pair() if hasattr(thrust, "pair") else None
+        # the shared bus behind the pair (a Bus.pair_n) and the drive table: the rotors' torques
+        self._bus = getattr(self._pair, "__self__", None)
+        self._va = (0.0, 0.0)
         self._acc = (0.0, 0.0)
         self._phi_prev = 0.0
         self._lag_top = self._lag_bot = 0.0
@@ -204,6 +207,7 @@ class World:
         self._error: Exception | None = None
         #: after each step: (pitch rad, reference-point z m, pitch rate rad/s, reference-point vz m/s, x m)
         self.post = (0.0, 0.0, 0.0, 0.0, 0.0)
+        self.u_post = speed_m_s if mount == "free" else 0.0
         self._inv_area = 1.0 / self.table.area_mm2
         self._thrust_scale = robot.hydro.thrust_scale
         self._wake = 1.0 - robot.hydro.wake_fraction
@@ -257,11 +261,12 @@ class World:
             self._error = exc
 
     def _update_velocity(self, body: pymunk.Body, dt: float) -> None:
-        if self._taus is not None and dt != self._lag_dt:
-            self._lag_table = [1.0 - math.exp(-dt / tau) for tau in self._taus]
-            self._lag_dt = dt
-        fc = self.fluid
-        m = self.mass_kg
+        """One physics step's velocity update: the forces, then the momentum-form integration.
+
+        Steps: :meth:`_buoyancy`, :meth:`_thrust` (sets ``thrust_top_n``/``thrust_bot_n``),
+        :meth:`_drag` (hull and appendages, semi-implicit), :meth:`_base_lift`,
+        :meth:`_tether`, then :meth:`_integrate`.
+        """
         theta = body.angle
         c, s = math.cos(theta), math.sin(theta)
         vx, vz = body.velocity
@@ -273,64 +278,107 @@ class World:
         area, sx_mm, sz_mm = self._lookup(theta, -z_ref_mm)
         phi = area * self._inv_area
         self.submerged = phi
-        cxm, czm = self._com_m
 
-        # weight + buoyancy: net vertical force, buoyancy torque about the CoM
-        buoy = m * G_M_S2 * phi
-        net_up = buoy - m * G_M_S2
-        fu = s * net_up
-        fw = c * net_up
-        torque = 0.0
-        if phi > 0.0:
-            bx = (sx_mm + phi * self._cob_shift_mm[0]) * 1e-3 - cxm
-            bz = (sz_mm + phi * self._cob_shift_mm[1]) * 1e-3 - czm
-            torque += (c * bx - s * bz) * buoy  # world-x lever of an upward force
-
-        # thrust (body +x) at the two propellers
-        d_top, d_bot = self.duty_top, self.duty_bot
-        t_top = t_bot = 0.0
-        lag_top, lag_bot = self._lag_top, self._lag_bot
-        if d_top > 0.0 or d_bot > 0.0 or lag_top > 0.0 or lag_bot > 0.0:
-            xt_mm, zt_mm, zb_mm = self._thr_ref_mm
-            # thrust factor vs the shaft depth h: ventilation ramp h / (k R), or the disc fraction
-            if self._vent_mm > 0.0:
-                span = self._vent_mm
-                offset = 0.0
-            else:
-                span = self._prop_d_mm * abs(c)
-                if span < 2.0:
-                    span = 2.0
-                offset = 0.5
-            scale = self._thrust_scale
-            wake = self._wake
-            # steady thrust of each rotor (in water), then its spin-up/down lag, then the immersion
-            va_top = (u - q * self._thr_top_m[1]) * wake
-            va_bot = (u - q * self._thr_bot_m[1]) * wake
-            if self._pair is not None:
-                ss_top, ss_bot = self._pair(va_top, d_top, va_bot, d_bot)
-                ss_top *= scale
-                ss_bot *= scale
-            else:
-                ss_top = self._thrust_n(va_top, d_top) * scale if d_top > 0 else 0.0
-                ss_bot = self._thrust_n(va_bot, d_bot) * scale if d_bot > 0 else 0.0
-            if self._lag_table is not None:
-                table = self._lag_table
-                lag_top += (ss_top - lag_top) * table[int(d_top * 100.0 + 0.5)]
-                lag_bot += (ss_bot - lag_bot) * table[int(d_bot * 100.0 + 0.5)]
-            else:
-                lag_top, lag_bot = ss_top, ss_bot
-            self._lag_top, self._lag_bot = lag_top, lag_bot
-            immersed = offset - (z_ref_mm + xt_mm * s + zt_mm * c) / span
-            if immersed > 0.0:
-                t_top = lag_top * (immersed if immersed < 1.0 else 1.0)
-            immersed = offset - (z_ref_mm + xt_mm * s + zb_mm * c) / span
-            if immersed > 0.0:
-                t_bot = lag_bot * (immersed if immersed < 1.0 else 1.0)
+        fu, fw, torque = self._buoyancy(c, s, phi, sx_mm, sz_mm)
+        if self.duty_top > 0.0 or self.duty_bot > 0.0 or self._lag_top > 0.0 or self._lag_bot > 0.0:
+            t_top, t_bot = self._thrust(u, q, c, s, z_ref_mm, dt)
+        else:
+            t_top = t_bot = 0.0
         self.thrust_top_n, self.thrust_bot_n = t_top, t_bot
         fu += t_top + t_bot
         torque -= self._thr_top_m[1] * t_top + self._thr_bot_m[1] * t_bot
+        d_fu, d_fw, d_torque, lin, rot_damp = self._drag(u, w, q, phi, sx_mm, sz_mm)
+        fu += d_fu
+        fw += d_fw
+        torque += d_torque
+        base_damp = 0.0
+        if u > 0.0 and phi > 0.0 and self.fluid.base_added_kg_m > 0.0:
+            d_fw, d_torque, base_damp = self._base_lift(u, w, q, phi)
+            fw += d_fw
+            torque += d_torque
+        torque += self.tap_torque_nm
+        if self.tether is not None:
+            d_fu, d_fw, d_torque = self._tether(c, s, pos, vx, vz, q, dt)
+            fu += d_fu
+            fw += d_fw
+            torque += d_torque
+        self._integrate(
+            body, dt, theta, c, s, vx, vz, u, w, q, phi, fu, fw, torque, lin, base_damp, rot_damp, pos
+        )
 
-        # drag: quadratic, against the velocity of its point of application (wetted / dry centroids)
+    def _buoyancy(
+        self, c: float, s: float, phi: float, sx_mm: float, sz_mm: float
+    ) -> tuple[float, float, float]:
+        """Weight + buoyancy: the net vertical force in the body frame (u, w) and the buoyancy torque."""
+        m_g = self.mass_kg * G_M_S2
+        buoy = m_g * phi
+        net_up = buoy - m_g
+        torque = 0.0
+        if phi > 0.0:
+            cxm, czm = self._com_m
+            bx = (sx_mm + phi * self._cob_shift_mm[0]) * 1e-3 - cxm
+            bz = (sz_mm + phi * self._cob_shift_mm[1]) * 1e-3 - czm
+            torque = (c * bx - s * bz) * buoy  # world-x lever of an upward force
+        return s * net_up, c * net_up, torque
+
+    def _thrust(
+        self, u: float, q: float, c: float, s: float, z_ref_mm: float, dt: float
+    ) -> tuple[float, float]:
+        """Delivered thrust (N) of the two thrusters along body +x: steady, spin-up lag, immersion."""
+        if self._taus is not None and dt != self._lag_dt:
+            self._lag_table = [1.0 - math.exp(-dt / tau) for tau in self._taus]
+            self._lag_dt = dt
+        d_top, d_bot = self.duty_top, self.duty_bot
+        # thrust factor vs the shaft depth h: ventilation ramp h / (k R), or the disc fraction
+        if self._vent_mm > 0.0:
+            span = self._vent_mm
+            offset = 0.0
+        else:
+            span = self._prop_d_mm * abs(c)
+            if span < 2.0:
+                span = 2.0
+            offset = 0.5
+        scale = self._thrust_scale
+        wake = self._wake
+        # steady thrust of each rotor (in water), then its spin-up/down lag, then the immersion
+        va_top = (u - q * self._thr_top_m[1]) * wake
+        va_bot = (u - q * self._thr_bot_m[1]) * wake
+        self._va = (va_top, va_bot)
+        if self._pair is not None:
+            ss_top, ss_bot = self._pair(va_top, d_top, va_bot, d_bot)
+            ss_top *= scale
+            ss_bot *= scale
+        else:
+            ss_top = self._thrust_n(va_top, d_top) * scale if d_top > 0 else 0.0
+            ss_bot = self._thrust_n(va_bot, d_bot) * scale if d_bot > 0 else 0.0
+        if self._lag_table is not None:
+            table = self._lag_table
+            lag_top = self._lag_top + (ss_top - self._lag_top) * table[int(d_top * 100.0 + 0.5)]
+            lag_bot = self._lag_bot + (ss_bot - self._lag_bot) * table[int(d_bot * 100.0 + 0.5)]
+        else:
+            lag_top, lag_bot = ss_top, ss_bot
+        self._lag_top, self._lag_bot = lag_top, lag_bot
+        xt_mm, zt_mm, zb_mm = self._thr_ref_mm
+        t_top = t_bot = 0.0
+        immersed = offset - (z_ref_mm + xt_mm * s + zt_mm * c) / span
+        if immersed > 0.0:
+            t_top = lag_top * (immersed if immersed < 1.0 else 1.0)
+        immersed = offset - (z_ref_mm + xt_mm * s + zb_mm * c) / span
+        if immersed > 0.0:
+            t_bot = lag_bot * (immersed if immersed < 1.0 else 1.0)
+        return t_top, t_bot
+
+    def _drag(
+        self, u: float, w: float, q: float, phi: float, sx_mm: float, sz_mm: float
+    ) -> tuple[float, float, float, float, float]:
+        """Quadratic drag against the velocity of its point (wetted / dry centroids).
+
+        Returns the explicit (fu, fw, torque) of its rotational part and moment, the
+        translational coefficient ``lin`` (implicit in :meth:`_integrate`) and the
+        rotational damping ``rot_damp`` (implicit too).
+        """
+        fc = self.fluid
+        cxm, czm = self._com_m
         kw0 = fc.drag_water_n_s2_m2 * phi
         ka0 = fc.drag_air_n_s2_m2 * (1.0 - phi)
         if 0.0 < phi < 1.0 and kw0 + ka0 > 0.0:
@@ -342,39 +390,46 @@ class World:
             lx, lz = -cxm, -czm
         ud, wd = u - q * lz, w + q * lx  # body-frame velocity of the drag point
         speed = math.hypot(ud, wd)
-        lin = 0.0
-        rot_damp = 0.0
-        if speed > 1e-9:
-            aoa = abs(math.atan2(-wd, ud)) * _DEG  # 0 .. 180, 1-degree table
-            i = int(aoa)
-            table = fc.cd_table
-            cd = table[180] if i >= 180 else table[i] + (table[i + 1] - table[i]) * (aoa - i)
-            lin = (kw0 + ka0) * cd * speed  # D = -lin * (v + q x r)
-            # translational part (implicit below) and its moment; rotational part q x r = (-q lz, q lx)
-            torque += lx * (-lin * w) - lz * (-lin * u)
-            fu += lin * q * lz
-            fw -= lin * q * lx
-            rot_damp = lin * (lx * lx + lz * lz)  # moment of the rotational part, implicit below
+        if speed <= 1e-9:
+            return 0.0, 0.0, 0.0, 0.0, 0.0
+        aoa = abs(math.atan2(-wd, ud)) * _DEG  # 0 .. 180, 1-degree table
+        i = int(aoa)
+        table = fc.cd_table
+        cd = table[180] if i >= 180 else table[i] + (table[i + 1] - table[i]) * (aoa - i)
+        lin = (kw0 + ka0) * cd * speed  # D = -lin * (v + q x r)
+        # translational part (implicit below) and its moment; rotational part q x r = (-q lz, q lx)
+        torque = lx * (-lin * w) - lz * (-lin * u)
+        return lin * q * lz, -lin * q * lx, torque, lin, lin * (lx * lx + lz * lz)
 
-        # slender-body normal force at the Kamm-cut base (forward motion only)
-        base_damp = 0.0
-        if fc.base_added_kg_m > 0.0 and u > 0.0 and phi > 0.0:
-            xb = fc.base_x_m
-            k_base = phi * u * fc.base_added_kg_m
-            fw -= k_base * (w + q * xb)
-            torque -= k_base * xb * w
-            base_damp = k_base * xb * xb  # the q part, treated implicitly below
-        torque += self.tap_torque_nm
-        tether = self.tether
-        if tether is not None:  # force at the tail point, lab frame -> body frame and moment
-            tx, tz = self._tail_m
-            rx, rz = c * tx - s * tz, s * tx + c * tz  # lever from the CoM, lab frame
-            z_tail = pos.y + s * (tx + cxm) + c * (tz + czm)
-            fx_t, fz_t = tether.force(z_tail, vx - q * rz, vz + q * rx, dt)
-            fu += c * fx_t + s * fz_t
-            fw += -s * fx_t + c * fz_t
-            torque += rx * fz_t - rz * fx_t
-        fl = fc
+    def _base_lift(self, u: float, w: float, q: float, phi: float) -> tuple[float, float, float]:
+        """Slender-body normal force at the Kamm-cut base (forward motion): fw, torque, pitch damping."""
+        xb = self.fluid.base_x_m
+        k_base = phi * u * self.fluid.base_added_kg_m
+        return -k_base * (w + q * xb), -k_base * xb * w, k_base * xb * xb  # the q part: implicit
+
+    def _tether(
+        self, c: float, s: float, pos: pymunk.Vec2d, vx: float, vz: float, q: float, dt: float
+    ) -> tuple[float, float, float]:
+        """The tether's force at the tail point: body-frame (fu, fw) and its moment about the CoM."""
+        tx, tz = self._tail_m
+        cxm, czm = self._com_m
+        rx, rz = c * tx - s * tz, s * tx + c * tz  # lever from the CoM, lab frame
+        z_tail = pos.y + s * (tx + cxm) + c * (tz + czm)
+        fx_t, fz_t = self.tether.force(z_tail, vx - q * rz, vz + q * rx, dt)  # type: ignore[union-attr]
+        return c * fx_t + s * fz_t, -s * fx_t + c * fz_t, rx * fz_t - rz * fx_t
+
+    def _integrate(
+        self, body, dt, theta, c, s, vx, vz, u, w, q, phi, fu, fw, torque, lin, base_damp, rot_damp, pos
+    ) -> None:
+        """Added mass, water-entry momentum sharing, Munk moment, then the momentum-form update.
+
+        The lab-frame impulse of body + added mass changes by the explicit forces; the
+        velocity follows at the end-of-step angle, drag implicit along each body axis
+        (Kirchhoff): with no force the impulse is constant, so a drag-free spin keeps
+        its momentum. Pitch: damping implicit. Checks the state (runaway: InputError).
+        """
+        fl = self.fluid
+        m = self.mass_kg
         mx = m + phi * fl.added_surge_kg
         mz = m + phi * fl.added_heave_kg
         inertia = self.inertia_kg_m2 + phi * fl.added_pitch_kg_m2
@@ -392,9 +447,6 @@ class World:
         damp = phi * (fl.damp_linear_nm_s + fl.damp_quad_nm_s2 * abs(q)) + base_damp + rot_damp
         q_new = (q + dt * torque / inertia) / (1.0 + dt * damp / inertia)
         theta_new = theta + q_new * dt
-        # momentum form (Kirchhoff): the lab-frame impulse of body + added mass changes by the
-        # explicit forces; the velocity follows at the end-of-step angle, drag implicit along each
-        # body axis. No force -> the impulse is constant: a drag-free spin keeps its momentum.
         pu, pw = mx * u + dt * fu, mz * w + dt * fw
         px, pz = c * pu - s * pw, s * pu + c * pw
         c2, s2 = math.cos(theta_new), math.sin(theta_new)
@@ -412,9 +464,33 @@ class World:
         body.velocity = (vx_new, vz_new)
         body.angular_velocity = q_new
         self._acc = ((vx_new - vx) / dt, (vz_new - vz) / dt)
+        #: forward speed of the CoM after the step, along the body axis at the step's angle (sim2d.yaw)
+        self.u_post = c * vx_new + s * vz_new
         # the state after this step: Pymunk moves the body first (with the previous velocities), then
         # calls this velocity update, so the positions read here are the step's final ones
+        cxm, czm = self._com_m
         self.post = (theta, pos.y, q_new, vz_new + q_new * (s * czm - c * cxm), pos.x)
+
+    def torque_per_thrust(self) -> tuple[float, float]:
+        """Shaft torque per unit thrust (N·m/N) of the top and bottom rotors at the last step.
+
+        The model's ``Q/T`` at each rotor's operating point (its duty on the bus
+        voltage of the last step, its advance speed), so ``Q = (Q/T) T_delivered``
+        (:mod:`sim2d.yaw`: the reaction-torque imbalance). A source without a drive
+        table falls back to :func:`sim2d.yaw.shaft_torques_nm` (0 for
+        :class:`~sim2d.thrusters.ConstantThrust`).
+        """
+        table = getattr(self.thrust, "table", None)
+        if table is None or self._bus is None:
+            from sim2d.yaw import shaft_torques_nm
+
+            return shaft_torques_nm(self.thrust, self.u_post, self.duty_top, self.duty_bot, 1.0, 1.0)
+        v_bus = self._bus.voltage_v
+        out = []
+        for duty, va in ((self.duty_top, self._va[0]), (self.duty_bot, self._va[1])):
+            thrust = table.lookup(duty * v_bus, va)[0] if duty > 0.0 else 0.0
+            out.append(table.value("torque_nm", duty * v_bus, va) / thrust if thrust > 0.0 else 0.0)
+        return out[0], out[1]
 
     # ------------------------------------------------------------------ stepping
     def step(self, dt_s: float) -> tuple[float, float]:

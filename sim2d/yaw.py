@@ -323,7 +323,8 @@ class YawDof:
             # strip cross-flow drag (linearised: -k |v_s| (v + r x)); sums of k|v_s|, k|v_s| x, k|v_s| x²
             s0 = s1 = s2 = 0.0
             for x, k in self._strips:
-                lin = k * abs(v + r * x)
+                vs = v + r * x
+                lin = k * (vs if vs >= 0.0 else -vs)
                 s0 += lin
                 s1 += lin * x
                 s2 += lin * x * x
@@ -417,8 +418,7 @@ class YawHook:
         w = self.world
         theta, z_m = w.post[0], w.post[1]  # the world's post-step state (no engine calls)
         c, s = math.cos(theta), math.sin(theta)
-        vx, vz = w.body.velocity
-        u = c * vx + s * vz
+        u = w.u_post  # forward speed after the step (c vx + s vz at this angle)
         z_mm = z_m * 1000.0 + self._rud_x_mm * s
         if z_mm < -60.0:  # well under water: the whole rudder is wet
             phi_r = 1.0
@@ -432,7 +432,7 @@ class YawHook:
             key = (w.duty_top, w.duty_bot)
             if key != self._ratio_key or abs(u - self._ratio_u) > 0.05:
                 self._ratio_key, self._ratio_u = key, u
-                self._ratio = shaft_torques_nm(w.thrust, u, key[0], key[1], 1.0, 1.0)
+                self._ratio = w.torque_per_thrust()
             q_top, q_bot = self._ratio[0] * t_top, self._ratio[1] * t_bot
         else:
             q_top = q_bot = 0.0

@@ -697,6 +697,12 @@ class Bus:
         supply = self.supply
         vs, rt, p_logic = supply.voltage_v, supply.tether_resistance_ohm, supply.logic_power_w
         lookup = self.table.lookup
+        if rt == 0.0 and p_logic == 0.0 and supply.current_limit_a is None:  # an ideal bus: no sag
+            p1 = lookup(d_top * vs, va_top) if d_top > 0.0 else (0.0, 0.0, 0.0, 0.0)
+            p2 = lookup(d_bot * vs, va_bot) if d_bot > 0.0 else (0.0, 0.0, 0.0, 0.0)
+            self.voltage_v, self.current_limited = vs, False
+            self.currents_a = (p1[1], p2[1])
+            return p1[0], p2[0]
         tol = self._tol
         p1 = p2 = (0.0, 0.0, 0.0, 0.0)
 
