@@ -6,7 +6,8 @@ of ``[supply]`` all included.
 
 * Real-time factor (simulated seconds per wall second) of the bundled ``leap``
   and of a 5 s leap (first cruise lengthened), metrics included; targets: a 5 s
-  trial in < 0.1 s, RTF >= 50.
+  trial in < 0.1 s, RTF >= 50. Also by the process's CPU time, which other load
+  on a shared machine leaves alone (wall / CPU above 1 shows that load).
 * Cost per physics step of the whole run (forces, IMU, firmware, logging) against
   the engine's floor measured in the same run: bare ``space.step`` of the same
   body (same mass, moment, centre of gravity, step) with Pymunk's own velocity
@@ -20,6 +21,7 @@ of ``[supply]`` all included.
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import pymunk
@@ -66,6 +68,12 @@ def main() -> None:
     t_leap = median_time(lambda: simulate(leap, robot), args.repeats)
     t_leap5 = median_time(lambda: simulate(leap5, robot), args.repeats)
     t_nometrics = median_time(lambda: simulate(leap5, robot, metrics=False), args.repeats)
+    cpu5 = []  # the process's own CPU time: what the other processes on a shared machine do not change
+    for _ in range(args.repeats):
+        start = time.process_time()
+        simulate(leap5, robot)
+        cpu5.append(time.process_time() - start)
+    c_leap5 = statistics.median(cpu5)
     import sim2d.runner as runner_module
 
     attach = runner_module.YawHook.for_world
@@ -84,6 +92,10 @@ def main() -> None:
     print(
         f"5 s leap ({dur5:.2f} s): {t_leap5 * 1000:.1f} ms median -> real-time factor {dur5 / t_leap5:.0f} "
         f"(target: < 100 ms, RTF >= 50)"
+    )
+    print(
+        f"5 s leap, CPU time of this process: {c_leap5 * 1000:.1f} ms median -> CPU real-time factor "
+        f"{dur5 / c_leap5:.0f} (wall / CPU {t_leap5 / c_leap5:.2f}: above 1, other load on the machine)"
     )
     print(
         f"per physics step (dt {res5.settings['physics_dt_s'] * 1000:g} ms, {steps5} steps, no metrics): "

@@ -68,6 +68,11 @@ from trackkit.config import Robot
 from trackkit.constants import G_M_S2
 from trackkit.errors import InputError
 
+try:  # Chipmunk's C functions (pymunk's cffi binding), bypassing the Python properties
+    from pymunk._chipmunk import lib as _CP  # type: ignore[import-not-found]
+except ImportError:  # pragma: no cover - another binding layout: World uses the properties
+    _CP = None
+
 _DEG = 180.0 / math.pi
 # state check per step: a non-finite or runaway state stops the run (InputError)
 _RUNAWAY_M_S = 100.0
@@ -232,6 +237,9 @@ class World:
         body.angular_velocity = math.radians(pitch_rate_deg_s) if mount != "bench" else 0.0
         body.velocity_func = self._velocity_update
         self.body = body
+        # the Chipmunk body behind the Pymunk one, for the velocity update's getters and setters (they
+        # are most of its engine cost); None where this Pymunk does not expose it: the properties
+        self._cp_body = getattr(body, "_body", None) if _CP is not None else None
         self.space.add(body)
         if mount in ("pivot", "bench"):
             anchor = body.local_to_world(self._com_m)
@@ -267,14 +275,23 @@ class World:
         :meth:`_drag` (hull and appendages, semi-implicit), :meth:`_base_lift`,
         :meth:`_tether`, then :meth:`_integrate`.
         """
-        theta = body.angle
+        cp = self._cp_body
+        if cp is not None:  # Chipmunk's own getters (no Vec2d, no Python property): the hot path
+            theta = _CP.cpBodyGetAngle(cp)
+            v = _CP.cpBodyGetVelocity(cp)
+            vx, vz = v.x, v.y
+            q = _CP.cpBodyGetAngularVelocity(cp)
+            p = _CP.cpBodyGetPosition(cp)
+            pos_x, pos_y = p.x, p.y
+        else:
+            theta = body.angle
+            vx, vz = body.velocity
+            q = body.angular_velocity
+            pos_x, pos_y = body.position
         c, s = math.cos(theta), math.sin(theta)
-        vx, vz = body.velocity
-        q = body.angular_velocity
         u = c * vx + s * vz
         w = -s * vx + c * vz
-        pos = body.position
-        z_ref_mm = pos.y * 1000.0
+        z_ref_mm = pos_y * 1000.0
         area, sx_mm, sz_mm = self._lookup(theta, -z_ref_mm)
         phi = area * self._inv_area
         self.submerged = phi
@@ -298,12 +315,30 @@ class World:
             torque += d_torque
         torque += self.tap_torque_nm
         if self.tether is not None:
-            d_fu, d_fw, d_torque = self._tether(c, s, pos, vx, vz, q, dt)
+            d_fu, d_fw, d_torque = self._tether(c, s, pos_y, vx, vz, q, dt)
             fu += d_fu
             fw += d_fw
             torque += d_torque
         self._integrate(
-            body, dt, theta, c, s, vx, vz, u, w, q, phi, fu, fw, torque, lin, base_damp, rot_damp, pos
+            body,
+            dt,
+            theta,
+            c,
+            s,
+            vx,
+            vz,
+            u,
+            w,
+            q,
+            phi,
+            fu,
+            fw,
+            torque,
+            lin,
+            base_damp,
+            rot_damp,
+            pos_x,
+            pos_y,
         )
 
     def _buoyancy(
@@ -408,18 +443,37 @@ class World:
         return -k_base * (w + q * xb), -k_base * xb * w, k_base * xb * xb  # the q part: implicit
 
     def _tether(
-        self, c: float, s: float, pos: pymunk.Vec2d, vx: float, vz: float, q: float, dt: float
+        self, c: float, s: float, pos_y: float, vx: float, vz: float, q: float, dt: float
     ) -> tuple[float, float, float]:
         """The tether's force at the tail point: body-frame (fu, fw) and its moment about the CoM."""
         tx, tz = self._tail_m
         cxm, czm = self._com_m
         rx, rz = c * tx - s * tz, s * tx + c * tz  # lever from the CoM, lab frame
-        z_tail = pos.y + s * (tx + cxm) + c * (tz + czm)
+        z_tail = pos_y + s * (tx + cxm) + c * (tz + czm)
         fx_t, fz_t = self.tether.force(z_tail, vx - q * rz, vz + q * rx, dt)  # type: ignore[union-attr]
         return c * fx_t + s * fz_t, -s * fx_t + c * fz_t, rx * fz_t - rz * fx_t
 
     def _integrate(
-        self, body, dt, theta, c, s, vx, vz, u, w, q, phi, fu, fw, torque, lin, base_damp, rot_damp, pos
+        self,
+        body,
+        dt,
+        theta,
+        c,
+        s,
+        vx,
+        vz,
+        u,
+        w,
+        q,
+        phi,
+        fu,
+        fw,
+        torque,
+        lin,
+        base_damp,
+        rot_damp,
+        pos_x,
+        pos_y,
     ) -> None:
         """Added mass, water-entry momentum sharing, Munk moment, then the momentum-form update.
 
@@ -461,15 +515,20 @@ class World:
                 f"{_RUNAWAY_RAD_S * _DEG:.0f} deg/s)"
             )
             return
-        body.velocity = (vx_new, vz_new)
-        body.angular_velocity = q_new
+        cp = self._cp_body
+        if cp is not None:
+            _CP.cpBodySetVelocity(cp, (vx_new, vz_new))
+            _CP.cpBodySetAngularVelocity(cp, q_new)
+        else:
+            body.velocity = (vx_new, vz_new)
+            body.angular_velocity = q_new
         self._acc = ((vx_new - vx) / dt, (vz_new - vz) / dt)
         #: forward speed of the CoM after the step, along the body axis at the step's angle (sim2d.yaw)
         self.u_post = c * vx_new + s * vz_new
         # the state after this step: Pymunk moves the body first (with the previous velocities), then
         # calls this velocity update, so the positions read here are the step's final ones
         cxm, czm = self._com_m
-        self.post = (theta, pos.y, q_new, vz_new + q_new * (s * czm - c * cxm), pos.x)
+        self.post = (theta, pos_y, q_new, vz_new + q_new * (s * czm - c * cxm), pos_x)
 
     def torque_per_thrust(self) -> tuple[float, float]:
         """Shaft torque per unit thrust (N·m/N) of the top and bottom rotors at the last step.

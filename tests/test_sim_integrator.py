@@ -30,6 +30,26 @@ def test_drag_free_spin_conserves_linear_momentum(rate_deg_s):
     assert math.degrees(world.body.angular_velocity) == pytest.approx(rate_deg_s, rel=1e-9)
 
 
+def test_chipmunk_getters_and_pymunk_properties_give_the_same_run():
+    # the velocity update reads and writes the body through Chipmunk's C functions when it can;
+    # the Pymunk properties (the fallback) must give the same steps, through the surface and back
+    def run(fast: bool) -> tuple[float, ...]:
+        world = World(load_robot(), ConstantThrust(0.3), z_mm=-60.0, pitch_deg=50.0, speed_m_s=0.5)
+        if not fast:
+            world._cp_body = None
+        world.duty_top, world.duty_bot = 1.0, 0.8
+        wet = []
+        for _ in range(300):
+            world.step(0.002)
+            wet.append(world.submerged)
+        b = world.body
+        return (*b.position, b.angle, *b.velocity, b.angular_velocity, min(wet), max(wet))
+
+    fast, slow = run(True), run(False)
+    assert fast == slow
+    assert fast[-2] < 0.5 < fast[-1]  # it crossed the surface
+
+
 @pytest.mark.parametrize("thrust_n", [50.0, float("nan")])
 def test_runaway_or_non_finite_state_stops_the_run_with_an_input_error(thrust_n):
     # 5 kgf per thruster on 34 g with no drag runs away past 100 m/s; a NaN thrust is non-finite
