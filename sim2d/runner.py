@@ -174,6 +174,15 @@ def simulate(
     metrics : bool
         Compute ``side_metrics`` (skip for speed in sweeps that do not need them).
 
+    Notes
+    -----
+    The steps (:class:`_Run`): per loop tick the firmware step and the samples
+    (:meth:`_Run.controller_tick`), the phase switches it schedules
+    (:meth:`_Run.schedule_switch`), then the physics steps
+    (:meth:`_Run.physics_steps`: taps, duties, world, yaw, IMU,
+    :meth:`_Run.body_events`, :meth:`_Run.start_next_phase`); at the end
+    :meth:`_Run.result`.
+
     Examples
     --------
     >>> from trackkit.config import load_protocol, load_robot
@@ -196,107 +205,158 @@ def simulate(
         raise InputError(f"simulate: expected dt_s > 0 and substeps >= 1, found {loop_dt}, {n_sub}")
     longest_s = sum(_longest_phase_s(p, max_duration_s) for p in protocol.phase)
     check_run_cost(1.0 / loop_dt, n_sub, min(longest_s, max_duration_s), origin=protocol.source or "simulate")
-    h = loop_dt / n_sub
-    init = protocol.initial
-    world = World(
-        robot,
-        thrust if thrust is not None else propeller_thrust(robot),
-        mount=protocol.mount,
-        x_mm=init.x_mm,
-        z_mm=init.z_mm,
-        pitch_deg=init.pitch_deg,
-        speed_m_s=init.speed_m_s,
-        pitch_rate_deg_s=init.pitch_rate_deg_s,
-    )
-    imu = Mpu6050(robot, seed=seed)
-    yaw = YawHook.for_world(world, robot, init)
-    fw = controller if controller is not None else default_controller(robot)
-    tol = robot.sim.pitch_tolerance_deg
-    bl = robot.body.length_mm
-    # settle the IMU filter on the initial state
-    imu.update(0.0, 0.0, world.body.angle, world.body.angular_velocity, h)
+    run = _Run(protocol, robot, seed=seed, loop_dt=loop_dt, n_sub=n_sub, controller=controller, thrust=thrust)
+    while not run.done:
+        check_signals(
+            f"at t = {run.t:.3f} s"
+        )  # a Ctrl-C inside a pymunk callback is lost; here it stops the run
+        cmd, raw, before, duty = run.controller_tick()
+        run.schedule_switch(cmd)
+        run.physics_steps(cmd, raw, before, duty)
+        run.end_tick(max_duration_s)
+    return run.result(metrics)
 
-    track: dict[str, list[float]] = {k: [] for k in _TRACK_COLS}
-    phase_col: list[str] = []
-    tele: list[tuple[Any, ...]] = []
-    events: dict[str, Any] = {}
-    phase_starts: list[list[Any]] = []
 
-    ext = extent_table(robot.hull.side)
+def _command(p: Phase, t_in: float, hold_deg: float) -> dict[str, Any]:
+    """The firmware's inputs in phase ``p``, ``t_in`` seconds after its start."""
+    return {
+        "base_duty_pct": p.base_duty_pct, "pitch_ref_deg": p.pitch_ref_deg(t_in, hold_deg=hold_deg),
+        "pitch_control": p.pitch_control, "motors": p.motors, "limits": p.limits, "idle": is_idle(p.name),
+        "rudder": p.rudder, "yaw_ref_deg": p.yaw_target_deg or 0.0,
+    }  # fmt: skip
 
-    reach_mm = max(max(map(abs, ext.low)), max(map(abs, ext.high))) + 10.0
 
-    def probe() -> tuple[float, float, float, float]:
+class _Run:
+    """One vertical-plane run in progress: world, sensors, firmware, the phase schedule and the samples.
+
+    A phase switch is scheduled as ``switch = (time, reason)``; the protocol reacts
+    one physics step after a body event and one loop period after the estimate
+    crossed its tolerance, both interpolated, so event times and what follows them
+    move continuously with the parameters.
+    """
+
+    def __init__(self, protocol, robot, *, seed, loop_dt, n_sub, controller, thrust):
+        self.protocol, self.robot, self.seed = protocol, robot, seed
+        self.loop_dt, self.n_sub = loop_dt, n_sub
+        self.h = h = loop_dt / n_sub
+        init = protocol.initial
+        self.world = world = World(
+            robot,
+            thrust if thrust is not None else propeller_thrust(robot),
+            mount=protocol.mount,
+            x_mm=init.x_mm,
+            z_mm=init.z_mm,
+            pitch_deg=init.pitch_deg,
+            speed_m_s=init.speed_m_s,
+            pitch_rate_deg_s=init.pitch_rate_deg_s,
+        )
+        self.imu = Mpu6050(robot, seed=seed)
+        self.yaw = YawHook.for_world(world, robot, init)
+        self.fw = controller if controller is not None else default_controller(robot)
+        self.tol = robot.sim.pitch_tolerance_deg
+        self.bl = robot.body.length_mm
+        # settle the IMU filter on the initial state
+        self.imu.update(0.0, 0.0, world.body.angle, world.body.angular_velocity, h)
+        self.track: dict[str, list[float]] = {k: [] for k in _TRACK_COLS}
+        self.phase_col: list[str] = []
+        self.tele: list[tuple[Any, ...]] = []
+        self.events: dict[str, Any] = {}
+        self.phase_starts: list[list[Any]] = []
+        self.ext = ext = extent_table(robot.hull.side)
+        self.reach_mm = max(max(map(abs, ext.low)), max(map(abs, ext.high))) + 10.0
+        self.k = 0
+        self.t = 0.0
+        self.i_phase = 0
+        self.phases = protocol.phases
+        self.t_start = 0.0
+        self.est = init.pitch_deg
+        self.st = world.state()
+        self.z0, self.lo0, self.hi0, self.vz0 = self.probe()
+        self.was_out = self.lo0 > 0.0
+        self.prev_err: float | None = None
+        self.switch: tuple[float, str] | None = None
+        self.ph, self.taps, self.tap_w, self.tap_nm = self.begin(0, 0.0)
+        self.hold = self.est
+        self._ends = False  # the current phase's duration ends in this tick
+        self.done = False
+
+    def probe(self) -> tuple[float, float, float, float]:
         """Event functions after a step: body-centre height, lowest and highest hull point (mm), vz."""
-        theta, z_m, _, vz_ref, _ = world.post
+        theta, z_m, _, vz_ref, _ = self.world.post
         z_ref = z_m * 1000.0
-        if z_ref < -reach_mm or z_ref > reach_mm:  # far from the surface: the signs are certain
-            return z_ref, z_ref - reach_mm, z_ref + reach_mm, vz_ref
-        lo, hi = ext.lookup(theta)
+        reach = self.reach_mm
+        if z_ref < -reach or z_ref > reach:  # far from the surface: the signs are certain
+            return z_ref, z_ref - reach, z_ref + reach, vz_ref
+        lo, hi = self.ext.lookup(theta)
         return z_ref, z_ref + lo, z_ref + hi, vz_ref
 
-    def begin(i: int, t0: float) -> tuple[Phase, list[float], float, float]:
-        p = phases[i]
-        phase_starts.append([p.name, round(t0, 9)])
+    def begin(self, i: int, t0: float) -> tuple[Phase, list[float], float, float]:
+        """Start phase ``i`` at ``t0``: the phase, its tap times, the tap width (s) and torque (N m)."""
+        p = self.phases[i]
+        self.phase_starts.append([p.name, round(t0, 9)])
         return p, [t0 + x for x in p.tap_times_s], p.tap_width_ms / 1000.0, p.tap_torque_mNm / 1000.0
 
-    def command(p: Phase, t_in: float, hold_deg: float) -> dict[str, Any]:
-        return {
-            "base_duty_pct": p.base_duty_pct, "pitch_ref_deg": p.pitch_ref_deg(t_in, hold_deg=hold_deg),
-            "pitch_control": p.pitch_control, "motors": p.motors, "limits": p.limits, "idle": is_idle(p.name),
-            "rudder": p.rudder, "yaw_ref_deg": p.yaw_target_deg or 0.0,
-        }  # fmt: skip
+    def controller_tick(self) -> tuple[dict[str, Any], tuple[int, ...], Any, tuple[float, float]]:
+        """The firmware's step at the tick and the samples: (command, raw IMU, pre-step firmware, duty).
 
-    k = 0
-    t = 0.0
-    i_phase = 0
-    phases = protocol.phases
-    t_start = 0.0
-    est = init.pitch_deg
-    st = world.state()
-    z0, lo0, hi0, vz0 = probe()
-    was_out = lo0 > 0.0
-    prev_err: float | None = None
-    # a scheduled phase switch: (time, reason); the protocol reacts one physics step after a body
-    # event and one loop period after the estimate crossed its tolerance, both interpolated, so
-    # event times and what follows them move continuously with the parameters
-    switch: tuple[float, str] | None = None
-    ph, taps, tap_w, tap_nm = begin(0, 0.0)
-    hold = est
-    done = False
-    while not done:
-        check_signals(f"at t = {t:.3f} s")  # a Ctrl-C inside a pymunk callback is lost; here it stops the run
-        cmd = command(ph, t - t_start, hold)
-        raw = imu.sample()
+        The pre-step firmware (to preview the next phase's output at a switch) is kept
+        only when a switch may come in this tick: one is due, the duration ends, or the
+        phase waits for an event.
+        """
+        ph, t = self.ph, self.t
+        cmd = _command(ph, t - self.t_start, self.hold)
+        raw = self.imu.sample()
         limit = _phase_end_time(ph)
-        ends = limit is not None and t_start + limit <= t + loop_dt + 1e-9  # the duration ends this tick
-        # the pre-step firmware, to preview the next phase's output at a switch: only when one may
-        # come in this tick (one is due, the duration ends, or the phase waits for an event)
-        before = copy.copy(fw) if switch is not None or ends or ph.until is not None else None
-        out = fw.step(t, raw, **cmd)
-        est = out.pitch_est_deg
+        self._ends = limit is not None and self.t_start + limit <= t + self.loop_dt + 1e-9
+        before = copy.copy(self.fw) if self.switch is not None or self._ends or ph.until is not None else None
+        out = self.fw.step(t, raw, **cmd)
+        self.est = out.pitch_est_deg
         duty = (out.duty_top_pct, out.duty_bot_pct)
-        _record(track, phase_col, st, ph.name, t, world, duty, bl)
-        if yaw is not None:
-            yaw.dof.rudder_pwm_pct = out.rudder_pct
-            yaw.record()
-        tele.append(
-            (int(round(t * 1000.0)), *raw, *duty, out.rudder_pct, ph.name, est, cmd["pitch_ref_deg"], out.u)
+        _record(self.track, self.phase_col, self.st, ph.name, t, self.world, duty, self.bl)
+        if self.yaw is not None:
+            self.yaw.dof.rudder_pwm_pct = out.rudder_pct
+            self.yaw.record()
+        self.tele.append(
+            (
+                int(round(t * 1000.0)),
+                *raw,
+                *duty,
+                out.rudder_pct,
+                ph.name,
+                self.est,
+                cmd["pitch_ref_deg"],
+                out.u,
+            )
         )
-        if switch is None and ph.until == "pitch_reached":
-            err = abs(est - cmd["pitch_ref_deg"]) - tol
+        return cmd, raw, before, duty
+
+    def schedule_switch(self, cmd: dict[str, Any]) -> None:
+        """Schedule the switch of a ``pitch_reached`` phase (interpolated) or of a phase whose time ends."""
+        ph, t, loop_dt = self.ph, self.t, self.loop_dt
+        if self.switch is None and ph.until == "pitch_reached":
+            err = abs(self.est - cmd["pitch_ref_deg"]) - self.tol
+            prev_err = self.prev_err
             if err <= 0.0:
                 f = prev_err / (prev_err - err) if prev_err is not None and prev_err > 0.0 else 1.0
-                switch = (t + f * loop_dt, "pitch_reached")  # crossing at t - dt + f dt, one loop later
-            prev_err = err
-        if ends and limit is not None:
-            if switch is None or t_start + limit < switch[0]:
-                switch = (max(t_start + limit, t), "time")
+                self.switch = (t + f * loop_dt, "pitch_reached")  # crossing at t - dt + f dt, one loop later
+            self.prev_err = err
+        limit = _phase_end_time(ph)
+        if self._ends and limit is not None:
+            if self.switch is None or self.t_start + limit < self.switch[0]:
+                self.switch = (max(self.t_start + limit, t), "time")
+
+    def physics_steps(
+        self, cmd: dict[str, Any], raw: tuple[int, ...], before: Any, duty: tuple[float, float]
+    ) -> None:
+        """The loop period's physics steps: taps, duties (blended at a switch), world, yaw, IMU, events."""
+        world, yaw, imu, h, t, reach = self.world, self.yaw, self.imu, self.h, self.t, self.reach_mm
         blended = False
-        for j in range(n_sub):
+        for j in range(self.n_sub):
             ts = t + j * h
+            taps = self.taps
             if taps:
                 torque = 0.0
+                tap_w, tap_nm = self.tap_w, self.tap_nm
                 for tt in taps:
                     # overlap of [ts, ts + h) with the tap pulse [tt, tt + width)
                     ov = min(ts + h, tt + tap_w) - max(ts, tt)
@@ -305,11 +365,15 @@ def simulate(
                 world.tap_torque_nm = torque
             # a switch at the end of the tick (a duration on the tick grid) takes effect there: the
             # next tick's firmware step already runs the new phase
-            switching = switch is not None and switch[0] <= ts + h + 1e-9 and i_phase + 1 < len(phases)
+            switch = self.switch
+            switching = (
+                switch is not None and switch[0] <= ts + h + 1e-9 and self.i_phase + 1 < len(self.phases)
+            )
+            new = duty
             if switching:
-                nxt = phases[i_phase + 1]
-                assert before is not None  # kept whenever a switch can come in this tick (above)
-                preview = copy.copy(before).step(t, raw, **command(nxt, 0.0, est))
+                nxt = self.phases[self.i_phase + 1]
+                assert before is not None and switch is not None  # kept whenever a switch can come
+                preview = copy.copy(before).step(t, raw, **_command(nxt, 0.0, self.est))
                 new = (preview.duty_top_pct, preview.duty_bot_pct)
                 f_old = min(max((switch[0] - ts) / h, 0.0), 1.0)
                 world.duty_top = (f_old * duty[0] + (1.0 - f_old) * new[0]) / 100.0
@@ -321,113 +385,138 @@ def simulate(
             r = yaw.step(h) if yaw is not None else 0.0
             post = world.post
             imu.update(ax, az, post[0], post[2], h, r)
-            # body events on this physics step, interpolated linearly inside it
-            z1, lo1, hi1, vz1 = probe()
-            fired: list[tuple[str, float]] = []
-            if z0 < 0.0 <= z1:
-                fired.append(("surface_exit", ts + h * -z0 / (z1 - z0)))
-            if lo0 <= 0.0 < lo1:
-                fired.append(("fully_exited", ts + h * -lo0 / (lo1 - lo0)))
-                was_out = True
-            if was_out and lo0 > 0.0 >= lo1:
-                fired.append(("reentry", ts + h * lo0 / (lo0 - lo1)))
-                was_out = False
-            if hi0 > 0.0 >= hi1:
-                fired.append(("fully_submerged", ts + h * hi0 / (hi0 - hi1)))
-            if lo0 > 0.0 and lo1 > 0.0 and vz0 > 0.0 >= vz1:
-                fired.append(("apex", ts + h * vz0 / (vz0 - vz1)))
-            z0, lo0, hi0, vz0 = z1, lo1, hi1, vz1
-            for name, te in fired:
-                events.setdefault(name + "_s", round(te, 9))
-                if ph.until == name and switch is None:
-                    switch = (te + h, name)
+            z_ref = post[1] * 1000.0
+            if z_ref < -reach and self.z0 < -reach:  # deep before and after: no event can fire
+                self.z0, self.lo0, self.hi0, self.vz0 = z_ref, z_ref - reach, z_ref + reach, post[3]
+            else:
+                self.body_events(ts)
             if switching:  # the new phase starts at the switch instant
-                t_sw, reason = switch
-                if reason == "pitch_reached":
-                    events.setdefault("pitch_reached_s", round(t_sw, 9))
-                if ph.until is not None:
-                    if reason == "time":
-                        events.setdefault("timeouts", []).append(ph.name)
-                    else:
-                        events.setdefault("phase_ends", []).append([ph.name, ph.until, round(t_sw, 9)])
-                i_phase += 1
-                t_start = t_sw
-                ph, taps, tap_w, tap_nm = begin(i_phase, t_sw)
-                hold = est
-                prev_err = None
-                switch = None
+                self.start_next_phase()
                 duty = new
-        world.tap_torque_nm = 0.0
-        k += 1
-        t = k * loop_dt
-        st = world.state()
-        if switch is not None and i_phase + 1 >= len(phases) and switch[0] <= t + 1e-9:
+
+    def body_events(self, ts: float) -> None:
+        """The body events of the physics step starting at ``ts``, interpolated linearly inside it."""
+        h = self.h
+        z0, lo0, hi0, vz0 = self.z0, self.lo0, self.hi0, self.vz0
+        z1, lo1, hi1, vz1 = self.probe()
+        fired: list[tuple[str, float]] = []
+        if z0 < 0.0 <= z1:
+            fired.append(("surface_exit", ts + h * -z0 / (z1 - z0)))
+        if lo0 <= 0.0 < lo1:
+            fired.append(("fully_exited", ts + h * -lo0 / (lo1 - lo0)))
+            self.was_out = True
+        if self.was_out and lo0 > 0.0 >= lo1:
+            fired.append(("reentry", ts + h * lo0 / (lo0 - lo1)))
+            self.was_out = False
+        if hi0 > 0.0 >= hi1:
+            fired.append(("fully_submerged", ts + h * hi0 / (hi0 - hi1)))
+        if lo0 > 0.0 and lo1 > 0.0 and vz0 > 0.0 >= vz1:
+            fired.append(("apex", ts + h * vz0 / (vz0 - vz1)))
+        self.z0, self.lo0, self.hi0, self.vz0 = z1, lo1, hi1, vz1
+        for name, te in fired:
+            self.events.setdefault(name + "_s", round(te, 9))
+            if self.ph.until == name and self.switch is None:
+                self.switch = (te + h, name)
+
+    def start_next_phase(self) -> None:
+        """End the current phase at the scheduled switch (recording why) and start the next there."""
+        assert self.switch is not None
+        t_sw, reason = self.switch
+        ph, events = self.ph, self.events
+        if reason == "pitch_reached":
+            events.setdefault("pitch_reached_s", round(t_sw, 9))
+        if ph.until is not None:
+            if reason == "time":
+                events.setdefault("timeouts", []).append(ph.name)
+            else:
+                events.setdefault("phase_ends", []).append([ph.name, ph.until, round(t_sw, 9)])
+        self.i_phase += 1
+        self.t_start = t_sw
+        self.ph, self.taps, self.tap_w, self.tap_nm = self.begin(self.i_phase, t_sw)
+        self.hold = self.est
+        self.prev_err = None
+        self.switch = None
+
+    def end_tick(self, max_duration_s: float) -> None:
+        """Advance the loop clock; the run is done when the last phase ends or at ``max_duration_s``."""
+        self.world.tap_torque_nm = 0.0
+        self.k += 1
+        self.t = t = self.k * self.loop_dt
+        self.st = self.world.state()
+        switch, ph, events = self.switch, self.ph, self.events
+        if switch is not None and self.i_phase + 1 >= len(self.phases) and switch[0] <= t + 1e-9:
             if ph.until is not None:  # the last phase ends: at its event or its timeout
                 if switch[1] == "time":
                     events.setdefault("timeouts", []).append(ph.name)
                 else:
                     events.setdefault("phase_ends", []).append([ph.name, ph.until, round(switch[0], 9)])
-            i_phase += 1
-            done = True
+            self.i_phase += 1
+            self.done = True
         elif t > max_duration_s:
             events.setdefault("timeouts", []).append("max_duration_s")
-            done = True
-    # final sample: one more loop step of the last phase (the firmware's real output)
-    ph = phases[min(i_phase, len(phases) - 1)]
-    raw = imu.sample()
-    ref = ph.pitch_ref_deg(t - phase_starts[-1][1], hold_deg=hold)
-    out = fw.step(
-        t, raw, base_duty_pct=ph.base_duty_pct, pitch_ref_deg=ref, pitch_control=ph.pitch_control,
-        motors=ph.motors, limits=ph.limits, idle=is_idle(ph.name), rudder=ph.rudder,
-        yaw_ref_deg=ph.yaw_target_deg or 0.0,
-    )  # fmt: skip
-    duty = (out.duty_top_pct, out.duty_bot_pct)
-    world.duty_top, world.duty_bot = duty[0] / 100.0, duty[1] / 100.0
-    _record(track, phase_col, world.state(), ph.name, t, world, duty, bl)
-    if yaw is not None:
-        yaw.dof.rudder_pwm_pct = out.rudder_pct
-        yaw.record()
-    tele.append((int(round(t * 1000.0)), *raw, *duty, out.rudder_pct, ph.name, out.pitch_est_deg, ref, out.u))
-    events["phases"] = phase_starts
-    events["end_s"] = round(t, 9)
+            self.done = True
 
-    frame = pd.DataFrame(track)
-    frame.insert(frame.columns.get_loc("pitch_rate_deg_s") + 1, "phase", phase_col)
-    for key, values in (yaw.columns() if yaw is not None else {}).items():
-        frame[key] = values
-    trial = make_trial(
-        frame,
-        origin=f"sim:{protocol.name}",
-        source="sim",
-        view="side",
-        fps=1.0 / loop_dt,
-        body_length_mm=bl,
-        robot=robot.name,
-        protocol=protocol.name,
-        provenance=[{"tool": "sim2d", "protocol": protocol.source, "robot": robot.source}],
-        extra={"seed": seed, "dt_s": loop_dt, "substeps": n_sub, "mount": protocol.mount},
-    )
-    telemetry = pd.DataFrame(tele, columns=list(TELEMETRY_FIELDS))
-    result_metrics: dict[str, Any] = {}
-    if metrics:
-        from trackkit.analysis.leap import side_metrics
-        from trackkit.geometry import hull_outline_mm
+    def result(self, metrics: bool) -> SimResult:
+        """One more loop step of the last phase (the firmware's real output); the track, log, metrics."""
+        world, robot, t, bl = self.world, self.robot, self.t, self.bl
+        ph = self.phases[min(self.i_phase, len(self.phases) - 1)]
+        raw = self.imu.sample()
+        ref = ph.pitch_ref_deg(t - self.phase_starts[-1][1], hold_deg=self.hold)
+        out = self.fw.step(
+            t, raw, base_duty_pct=ph.base_duty_pct, pitch_ref_deg=ref, pitch_control=ph.pitch_control,
+            motors=ph.motors, limits=ph.limits, idle=is_idle(ph.name), rudder=ph.rudder,
+            yaw_ref_deg=ph.yaw_target_deg or 0.0,
+        )  # fmt: skip
+        duty = (out.duty_top_pct, out.duty_bot_pct)
+        world.duty_top, world.duty_bot = duty[0] / 100.0, duty[1] / 100.0
+        _record(self.track, self.phase_col, world.state(), ph.name, t, world, duty, bl)
+        if self.yaw is not None:
+            self.yaw.dof.rudder_pwm_pct = out.rudder_pct
+            self.yaw.record()
+        self.tele.append(
+            (int(round(t * 1000.0)), *raw, *duty, out.rudder_pct, ph.name, out.pitch_est_deg, ref, out.u)
+        )
+        events = self.events
+        events["phases"] = self.phase_starts
+        events["end_s"] = round(t, 9)
+        protocol, loop_dt = self.protocol, self.loop_dt
+        frame = pd.DataFrame(self.track)
+        frame.insert(frame.columns.get_loc("pitch_rate_deg_s") + 1, "phase", self.phase_col)
+        for key, values in (self.yaw.columns() if self.yaw is not None else {}).items():
+            frame[key] = values
+        trial = make_trial(
+            frame,
+            origin=f"sim:{protocol.name}",
+            source="sim",
+            view="side",
+            fps=1.0 / loop_dt,
+            body_length_mm=bl,
+            robot=robot.name,
+            protocol=protocol.name,
+            provenance=[{"tool": "sim2d", "protocol": protocol.source, "robot": robot.source}],
+            extra={"seed": self.seed, "dt_s": loop_dt, "substeps": self.n_sub, "mount": protocol.mount},
+        )
+        telemetry = pd.DataFrame(self.tele, columns=list(TELEMETRY_FIELDS))
+        result_metrics: dict[str, Any] = {}
+        if metrics:
+            from trackkit.analysis.leap import side_metrics
+            from trackkit.geometry import hull_outline_mm
 
-        result_metrics = side_metrics(
-            trial, body_length_mm=bl, waterline_z_mm=0.0, outline_mm=hull_outline_mm(robot.hull.side)
-        )  # flight_g_m_s2 over the samples with the whole hull above the water line
-    truth = truth_figures(trial, events, robot)
-    return SimResult(
-        track=trial,
-        telemetry=telemetry,
-        metrics=result_metrics,
-        events=events,
-        truth=truth,
-        protocol=protocol,
-        robot=robot,
-        seed=seed,
-        settings={"dt_s": loop_dt, "substeps": n_sub, "physics_dt_s": h},
-    )
+            result_metrics = side_metrics(
+                trial, body_length_mm=bl, waterline_z_mm=0.0, outline_mm=hull_outline_mm(robot.hull.side)
+            )  # flight_g_m_s2 over the samples with the whole hull above the water line
+        truth = truth_figures(trial, events, robot)
+        return SimResult(
+            track=trial,
+            telemetry=telemetry,
+            metrics=result_metrics,
+            events=events,
+            truth=truth,
+            protocol=protocol,
+            robot=robot,
+            seed=self.seed,
+            settings={"dt_s": loop_dt, "substeps": self.n_sub, "physics_dt_s": self.h},
+        )
 
 
 _TRACK_COLS = (
