@@ -56,7 +56,11 @@ from typing import Any
 
 import numpy as np
 
+from trackkit.analysis.step import step_metrics
+from trackkit.analysis.taps import detect_taps, tap_metrics
+from trackkit.config import load_protocol, load_robot
 from trackkit.errors import InputError
+from trackkit.io.telemetry import read_telemetry
 from trackkit.trial import Trial, read_csv, read_trial
 
 EVENTS = ("auto", "surface_up_crossing", "step", "sine", "tap", "start")
@@ -219,8 +223,10 @@ def _sync_telemetry(side: Side) -> None:
     tr, tel = side.track, side.telemetry
     if "pitch_deg" not in tr.data.columns or "pitch_est_deg" not in tel.data.columns:
         raise InputError(
-            f"{side.label}: expected pitch_deg in the track and pitch_est_deg in the log to sync their "
-            "clocks, found them missing (give files that share a clock with --no-sync)"
+            "expected pitch_deg in the track and pitch_est_deg in the log to sync their clocks, found "
+            "them missing (turn the sync off for files that share a clock)",
+            param="sync",
+            where=side.label,
         )
     k = _samples_before_gyro_saturation(tel)
     if k < 4:
@@ -234,9 +240,11 @@ def _sync_telemetry(side: Side) -> None:
     limit = max(SYNC_RMS_FLOOR_DEG, SYNC_RMS_FRACTION * float(np.std(pitch[both]))) if both.any() else 0.0
     if corr < MIN_SYNC_CORRELATION or not rms <= limit:
         raise InputError(
-            f"{side.label}: expected the tracked pitch and the logged estimate to match at some clock "
-            f"offset, found a best correlation of {corr:.2f} and an RMS difference of {rms:.1f} deg there "
-            f"(at most {limit:.1f} accepted): are they the same trial? (--no-sync if they share a clock)"
+            "expected the tracked pitch and the logged estimate to match at some clock offset, found a "
+            f"best correlation of {corr:.2f} and an RMS difference of {rms:.1f} deg there (at most "
+            f"{limit:.1f} accepted): are they the same trial? (turn the sync off if they share a clock)",
+            param="sync",
+            where=side.label,
         )
     side.telemetry = _shift(tel, offset)
     side.clock_sync = {
@@ -360,8 +368,6 @@ def _read_table(path: Path, robot: Any) -> Trial:
     if path.suffix.lower() == ".csv":
         header = read_csv(path, nrows=1).columns
         if "t_ms" in header and "t_s" not in header:
-            from trackkit.io.telemetry import read_telemetry
-
             return read_telemetry(path, robot=robot)
     return read_trial(path)
 
@@ -518,8 +524,6 @@ def _pitch_onset(side: Side, fraction: float = 0.1) -> float | None:
 def _first_tap(side: Side) -> float | None:
     for trial in (side.telemetry, side.track):
         if trial is not None and "pitch_rate_deg_s" in trial.data.columns:
-            from trackkit.analysis.taps import detect_taps
-
             taps = detect_taps(trial)["tap_times_s"]
             if taps:
                 return float(taps[0])
@@ -572,14 +576,12 @@ def align(a: Side, b: Side, *, event: str = "auto", protocol: Any = None) -> dic
         If the event cannot be found on both sides.
     """
     if event not in EVENTS:
-        raise InputError(f"--align: expected one of {list(EVENTS)}, found {event!r}")
+        raise InputError(f"expected one of {list(EVENTS)}, found {event!r}", param="event")
     chosen_from = "option"
     if event == "auto":
         if protocol is None:
             name = a.protocol or b.protocol
             if name:
-                from trackkit.config import load_protocol
-
                 try:
                     protocol = load_protocol(name)
                 except InputError:
@@ -602,9 +604,11 @@ def align(a: Side, b: Side, *, event: str = "auto", protocol: Any = None) -> dic
                 "chosen_from": chosen_from,
             }
     raise InputError(
-        f"{a.label} vs {b.label}: expected the alignment event {event!r} on both sides, found it on "
+        f"expected the alignment event {event!r} on both sides, found it on "
         f"{'neither' if all(d(a) is None for _, d in DETECTORS[event]) else 'one only'} "
-        "(choose another with --align, e.g. --align start)"
+        "(choose another, e.g. start)",
+        param="event",
+        where=f"{a.label} vs {b.label}",
     )
 
 
@@ -766,12 +770,8 @@ def side_metric_values(
 
                 values.update(sine_metrics(tel, protocol=protocol))
             elif event == "step" and {"pitch_est_deg", "pitch_ref_deg"} <= cols:
-                from trackkit.analysis.step import step_metrics
-
                 values.update(step_metrics(tel))
             elif event == "tap" and {"pitch_rate_deg_s", "pitch_est_deg", "pitch_ref_deg"} <= cols:
-                from trackkit.analysis.taps import tap_metrics
-
                 taps = tap_metrics(tel, protocol=protocol)
                 recoveries = [r for r in taps["recovery_s"] if r is not None]
                 values.update(
@@ -916,14 +916,10 @@ def compare(
         body_length_mm = side_a.body_length_mm or side_b.body_length_mm
     if body_length_mm is None:
         if robot is None:
-            from trackkit.config import load_robot
-
             robot = load_robot()
         body_length_mm = robot.body.length_mm
     if _has_metrics(side_a) and _has_metrics(side_b):
         if protocol is None and (side_a.protocol or side_b.protocol):
-            from trackkit.config import load_protocol
-
             try:
                 protocol = load_protocol(side_a.protocol or side_b.protocol)
             except InputError:
