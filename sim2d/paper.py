@@ -535,6 +535,7 @@ def _budget_notes(budget: dict[str, list[dict[str, Any]]]) -> list[str]:
         lo, hi, top = (
             by_key[k] for k in ("cruise_speed_bl_s (6)", "cruise_speed_bl_s (4)", "top_speed_bl_s")
         )
+        off = max(top["force_factor"] / hi["force_factor"], lo["force_factor"] / top["force_factor"])
         notes.append(
             f"speed budget ({label} thrust): steady {lo['steady_bl_s']:.1f} BL/s at 24 % (earlier hull) and "
             f"{top['steady_bl_s']:.1f} at full duty; the published speeds need all drag x "
@@ -543,7 +544,9 @@ def _budget_notes(budget: dict[str, list[dict[str, Any]]]) -> list[str]:
             + (
                 "one common factor fits both, so the duty->thrust shape agrees and the gap is a force ratio"
                 if lo["force_factor"] <= top["force_factor"] <= hi["force_factor"]
-                else "no common factor fits both, so the duty->thrust shape disagrees too"
+                else "no common factor fits both: the duty->thrust shape is off by a factor "
+                f"{off:.2f}"
+                " in force besides"
             )
         )
     return notes
