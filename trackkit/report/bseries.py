@@ -87,13 +87,13 @@ def bollard_report(
     torque-matched thrust against advance speed at three duties
     (``bseries_thrust_vs_advance.png``).
     """
-    from trackkit.report import propeller as figures  # matplotlib: only when a figure is drawn
-
     op = bollard(propeller, motor, voltage_v, rho_kg_m3=rho_kg_m3, reynolds_correction=reynolds_correction)
     blades, pitch_ratio, area_ratio = propeller.blades, propeller.pitch_ratio, propeller.area_ratio
     name = f"B{blades}-{round(area_ratio * 100)}"
     files: list[Path] = []
     if out_dir is not None:
+        from trackkit.report import propeller as figures  # matplotlib: only when a figure is drawn
+
         title = f"{name}, P/D {pitch_ratio:g}, D = {propeller.diameter_mm:g} mm"
         j = np.linspace(0.0, 1.2 * pitch_ratio + 0.2, 200)
         files.append(
@@ -177,8 +177,6 @@ def sweep_report(
     >>> [(r["blades"], r["diameter_mm"]) for r in report.document["rows"]]
     [(2, 15.0), (3, 15.0), (2, 20.0), (3, 20.0)]
     """
-    from trackkit.report import propeller as figures  # matplotlib: only when a figure is drawn
-
     diameters = np.asarray(diameters_mm, dtype=float)
     rows = electric_sweep(
         diameters,
@@ -198,6 +196,8 @@ def sweep_report(
     described = describe_motor(motor, voltage_v, motor_name)
     files: list[Path] = []
     if out_dir is not None:
+        from trackkit.report import propeller as figures  # matplotlib: only when a figure is drawn
+
         files = figures.model_figures(
             out_dir,
             motor=motor.torque_line(voltage_v),
