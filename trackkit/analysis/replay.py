@@ -37,7 +37,7 @@ the gap (``e·dt`` over the gap's length), exact while ``ki = 0``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -154,7 +154,7 @@ def replay(
     robot: Robot,
     *,
     protocol: Protocol | None = None,
-    tilt_gate_deg: float | None | str = "config",
+    tilt_gate_deg: float | None | Literal["config"] = "config",
     resync: bool = False,
 ) -> ReplayResult:
     """Re-run filter and PID over a telemetry trial and compare with the logged values.
