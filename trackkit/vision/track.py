@@ -948,22 +948,25 @@ class Tracker:
             B = median_background(bg_frames, polarity=polarity)
         frames = FrameModel(B, roi, wl, wl_from, wl_rejected, polarity)
         if opt.polarity == "auto" and self.model is not None:
-            frames = self.polarity_by_fit(frames, bg_frames, [g for _, g in buf])
+            frames = self.polarity_by_fit(
+                frames, lambda pol: median_background(bg_frames, polarity=pol), [g for _, g in buf]
+            )
         return frames
 
     def polarity_by_fit(
-        self, frames: FrameModel, bg_frames: list[np.ndarray], sample: list[np.ndarray]
+        self, frames: FrameModel, background_for: Callable[[str], np.ndarray], sample: list[np.ndarray]
     ) -> FrameModel:
         """The polarity (dark or bright) under which the buffered frames hold a region that fits the
         silhouette best; ``frames`` unchanged when neither does (median best fit under SCORE_MIN).
 
-        The brightness statistics of ``auto`` are fooled by a textured bed or patches with more
-        contrast than the robot; the robot's shape is not.
+        ``background_for(polarity)``: the background for the target's side. The brightness
+        statistics of ``auto`` are fooled by a textured bed or patches with more contrast than
+        the robot; the robot's shape is not.
         """
         fits = {}
         models = {}
         for pol in ("dark", "bright"):
-            B = frames.background if pol == frames.polarity else median_background(bg_frames, polarity=pol)
+            B = frames.background if pol == frames.polarity else background_for(pol)
             fm = dataclasses.replace(frames, background=B, polarity=pol)
             self.start(fm, self.fps or 1.0, sample)
             best = []
