@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TypedDict
 
 import numpy as np
 from scipy.integrate import quad
@@ -76,7 +77,18 @@ def ellipsoid_added_mass(a: float, b: float, c: float) -> tuple[float, float, fl
     return k_x, k_z, k_pitch
 
 
-def drag_buildup(robot: Robot) -> list[dict[str, object]]:
+class DragRow(TypedDict):
+    """One row of :func:`drag_buildup` (areas in mm², ``share`` of the total ``CdA``)."""
+
+    item: str
+    area_mm2: float
+    cd: float
+    cda_mm2: float
+    source: str
+    share: float
+
+
+def drag_buildup(robot: Robot) -> list[DragRow]:
     """The drag build-up at zero angle of attack: one row per item, ``CdA`` in mm².
 
     Rows: the CFD hull, each ``[hydro.appendages]`` item, the tether's tangential
@@ -92,22 +104,22 @@ def drag_buildup(robot: Robot) -> list[dict[str, object]]:
     ('hull', 102.4, 'total')
     """
     hydro = robot.hydro
-    rows: list[dict[str, object]] = [
-        {"item": "hull", "area_mm2": hydro.frontal_area_mm2, "cd": hydro.cd[0],
-         "cda_mm2": hydro.frontal_area_mm2 * hydro.cd[0], "source": "paper: CFD, Fig. 4B (A_f = 5.69 cm^2)"},
-    ]  # fmt: skip
-    for name, item in hydro.appendages.items():
-        rows.append({"item": name, "area_mm2": item.area_mm2, "cd": item.cd,
-                     "cda_mm2": item.area_mm2 * item.cd, "source": item.source})  # fmt: skip
+    # (item, area_mm2, cd, source)
+    items: list[tuple[str, float, float, str]] = [
+        ("hull", hydro.frontal_area_mm2, hydro.cd[0], "paper: CFD, Fig. 4B (A_f = 5.69 cm^2)"),
+    ]
+    items += [(name, item.area_mm2, item.cd, item.source) for name, item in hydro.appendages.items()]
     tether = robot.tether
     if tether.enabled:
         wetted = tether.wetted_perimeter_mm * tether.length_m * 1000.0
-        rows.append({"item": "tether (tangential, trailing straight)", "area_mm2": wetted,
-                     "cd": tether.cf_tangential, "cda_mm2": wetted * tether.cf_tangential,
-                     "source": "paper: 1 m 30 AWG pair; textbook Ct (robot.toml [tether])"})  # fmt: skip
-    total = sum(float(r["cda_mm2"]) for r in rows)  # type: ignore[arg-type]
-    for r in rows:
-        r["share"] = float(r["cda_mm2"]) / total if total else 0.0  # type: ignore[arg-type]
+        items.append(("tether (tangential, trailing straight)", wetted, tether.cf_tangential,
+                      "paper: 1 m 30 AWG pair; textbook Ct (robot.toml [tether])"))  # fmt: skip
+    total = sum(area * cd for _, area, cd, _ in items)
+    rows: list[DragRow] = [
+        {"item": name, "area_mm2": area, "cd": cd, "cda_mm2": area * cd, "source": source,
+         "share": area * cd / total if total else 0.0}
+        for name, area, cd, source in items
+    ]  # fmt: skip
     rows.append({"item": "total", "area_mm2": hydro.frontal_area_mm2, "cd": total / hydro.frontal_area_mm2,
                  "cda_mm2": total, "share": 1.0, "source": "sum"})  # fmt: skip
     return rows

@@ -58,11 +58,18 @@ from trackkit.trial import Trial, make_trial
 
 
 class ControllerOutput(TypingProtocol):
-    pitch_est_deg: float
-    u: float
-    duty_top_pct: float
-    duty_bot_pct: float
-    rudder_pct: float
+    """What the runner reads from one controller step (read-only, so a frozen dataclass fits)."""
+
+    @property
+    def pitch_est_deg(self) -> float: ...
+    @property
+    def u(self) -> float: ...
+    @property
+    def duty_top_pct(self) -> float: ...
+    @property
+    def duty_bot_pct(self) -> float: ...
+    @property
+    def rudder_pct(self) -> float: ...
 
 
 class ControllerLike(TypingProtocol):

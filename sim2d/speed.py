@@ -36,7 +36,7 @@ _V_MAX_M_S = 20.0
 
 def buildup_cda_mm2(robot: Robot) -> float:
     """Total ``Cd·A`` (mm²) of the zero-angle drag build-up, times ``hydro.drag_scale``."""
-    return float(drag_buildup(robot)[-1]["cda_mm2"]) * robot.hydro.drag_scale  # type: ignore[arg-type]
+    return drag_buildup(robot)[-1]["cda_mm2"] * robot.hydro.drag_scale
 
 
 def steady_speed_m_s(robot: Robot, duty: float, *, drag_factor: float = 1.0) -> float:

@@ -157,11 +157,13 @@ def plot_exit_yaw(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.projections.polar import PolarAxes
 
     from trackkit.atomic import atomic_path
 
     fig = plt.figure(figsize=(4.2, 4.2))
     ax = fig.add_subplot(projection="polar")
+    assert isinstance(ax, PolarAxes)  # the stubs type add_subplot as a plain Axes whatever the projection
     edges = np.radians(np.arange(-90.0, 90.0 + bin_deg, bin_deg))
     for label, color in (("loop_on", "tab:red"), ("loop_off", "tab:blue")):
         yaw = np.radians([r["yaw_at_apex_deg"] for r in trials.get(label, [])])

@@ -40,12 +40,11 @@ def read_calibration(path: str | Path) -> float:
             raise InputError(f"{path}: expected JSON, found {type(exc).__name__}: {exc}") from None
     else:
         data = read_toml(path)
-    pts = data.get("points_px") if isinstance(data, dict) else None
-    dist = data.get("distance_mm") if isinstance(data, dict) else None
+    fields = data if isinstance(data, dict) else {}
     try:
-        (xa, ya), (xb, yb) = [(float(p[0]), float(p[1])) for p in pts]
-        dist = float(dist)
-    except (TypeError, ValueError, IndexError):
+        (xa, ya), (xb, yb) = [(float(p[0]), float(p[1])) for p in fields["points_px"]]
+        dist = float(fields["distance_mm"])
+    except (KeyError, TypeError, ValueError, IndexError):
         raise InputError(
             f"{path}: expected points_px = [[x, y], [x, y]] and distance_mm = number, found {data!r}"
         ) from None

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
 from trackkit.atomic import atomic_path
@@ -99,8 +100,8 @@ class Camera:
     width: int
     height: int
 
-    def to_px(self, x_mm: np.ndarray, v_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Image coordinates of lab points (v is z in the side view, y in the top view)."""
+    def to_px(self, x_mm: npt.ArrayLike, v_mm: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Image coordinates of lab points, scalars or arrays (v is z in the side view, y in the top view)."""
         return self.ox + self.px_per_mm * np.asarray(x_mm), self.oy - self.px_per_mm * np.asarray(v_mm)
 
 
@@ -238,13 +239,6 @@ def _check_track(track: pd.DataFrame, cols: list[str]) -> None:
         raise InputError("render: expected at least 2 samples with strictly increasing t_s")
 
 
-def _writer(path: Path, fps: float, size: tuple[int, int], quality: int) -> tuple[cv2.VideoWriter, Path]:
-    code = FOURCC.get(path.suffix.lower())
-    if code is None:
-        raise InputError(f"{path}: expected a video file ending in {sorted(FOURCC)}, found {path.suffix!r}")
-    return code, path
-
-
 def _frame_times(track: pd.DataFrame, fps: float) -> np.ndarray:
     t = track["t_s"].to_numpy(dtype=float)
     n = int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
@@ -263,7 +257,7 @@ class VideoFile:
             )
         self._ctx = atomic_path(self.path)
         tmp = self._ctx.__enter__()
-        self.writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*code), fps, size)
+        self.writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter.fourcc(*code), fps, size)
         if code == "MJPG":
             self.writer.set(cv2.VIDEOWRITER_PROP_QUALITY, quality)
         if not self.writer.isOpened():

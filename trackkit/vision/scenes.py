@@ -461,15 +461,15 @@ def truth_metrics(
         out["max_speed_bl_s"] = float(speed.max()) * 1000 / bl
         above = z > 0
         ups = np.flatnonzero(~above[:-1] & above[1:]) + 1
-        best = None
-        for i_up in ups:
-            rest = np.flatnonzero(~above[i_up:])
+        best: tuple[int, int, float] | None = None  # (first sample above water, first back below, apex z_mm)
+        for up in ups:
+            rest = np.flatnonzero(~above[up:])
             if not len(rest):
                 continue
-            i_dn = i_up + int(rest[0])
-            apex = float(z[i_up:i_dn].max())
+            dn = up + int(rest[0])
+            apex = float(z[up:dn].max())
             if best is None or apex > best[2]:
-                best = (int(i_up), int(i_dn), apex)
+                best = (int(up), int(dn), apex)
         if best is None:
             return out
         i_up, i_dn, apex = best
@@ -877,7 +877,7 @@ def _texture(rng: np.random.Generator, shape: tuple[int, int], s: float) -> np.n
             float(val[i]),
             -1,
         )
-    tex = cv2.GaussianBlur(tex, (0, 0), max(0.6, 0.4 * s))
+    tex = cv2.GaussianBlur(tex, (0, 0), max(0.6, 0.4 * s)).astype(np.float32, copy=False)
     tex += 0.4 * cv2.GaussianBlur(rng.normal(0, 1, (h, w)).astype(np.float32), (0, 0), 1.0)
     tex -= float(tex.mean())
     return tex / max(float(tex.std()), 1e-6)
@@ -908,7 +908,7 @@ class _Mover:
     r: float
     value: float  # grey-level offset (signed) from the background
     kind: str
-    polys: list[np.ndarray] | None = None  # shape about (0, 0), px
+    polys: list[np.ndarray] = field(default_factory=list)  # shape about (0, 0), px; empty: a disc
 
 
 def _distractor(
