@@ -63,8 +63,16 @@ from trackkit.analysis.swim import top_metrics
 from trackkit.config import Robot
 from trackkit.errors import InputError
 from trackkit.trial import Trial, make_trial
-from trackkit.vision.background import buffer_frames, detect_waterline, median_background
+from trackkit.vision.background import buffer_frames, detect_waterline
 from trackkit.vision.calibrate import read_calibration
+from trackkit.vision.foreground import (
+    CEILING_FRACTION,
+    BackgroundModel,
+    frame_gain,
+    sample_frames,
+    signed_contrast,
+    threshold_excess,
+)
 from trackkit.vision.quality import (
     SCORE_MIN,
     SIGMA_BLOB,
@@ -83,10 +91,8 @@ from trackkit.vision.segment import (
     BLUR_PX,
     Blob,
     Candidates,
-    _grey_median,
     candidates,
     disc,
-    fast_median,
     measure,
 )
 from trackkit.vision.sequence import open_source
@@ -447,7 +453,15 @@ class _Tracklet:
 class _Detector:
     """Candidate regions at reduced resolution; precise soft-edged moments at full resolution."""
 
-    def __init__(self, B: np.ndarray, roi, polarity: str, factor: int, open_px: int) -> None:
+    def __init__(
+        self,
+        B: np.ndarray,
+        roi,
+        polarity: str,
+        factor: int,
+        open_px: int,
+        noise_map: np.ndarray | None = None,
+    ) -> None:
         self.B = B
         self.roi = roi
         self.polarity = polarity
@@ -460,12 +474,25 @@ class _Detector:
             if factor > 1
             else Br
         )
+        # per-pixel noise (the background model's sigma(x)): where the scene itself varies (a flowing
+        # bed, waves) a pixel is foreground only beyond K_NOISE times it; None: the global noise only
+        self.noise_map = noise_map
+        self.Ns = None
+        if noise_map is not None:
+            Nr = noise_map[y0:y1, x0:x1]
+            self.Ns = (
+                cv2.resize(Nr, None, fx=1 / factor, fy=1 / factor, interpolation=cv2.INTER_AREA)
+                if factor > 1
+                else Nr
+            )
+        # ... but never above half the target's contrast (once estimated): the target stays whole
+        # where something else moves behind it
+        self.ceiling = math.inf
         self.noise = 2.0
         self.threshold = 12.0
         self.base_threshold = 12.0
         self.kernel = disc(max(2, int(round(open_px / factor)))) if open_px >= 2 else None
         self.shape = B.shape
-        self._bs_median = fast_median(self.Bs.ravel()[::7])
 
     def _small(self, gray: np.ndarray) -> np.ndarray:
         x0, y0, x1, y1 = self.roi
@@ -477,20 +504,24 @@ class _Detector:
         )
 
     def gain(self, small: np.ndarray) -> float:
-        """This frame's brightness over the background's (lighting flicker), from every 7th pixel.
-
-        The median of the frame over the median of the background, clamped to 0.5–2: the
-        target covers a small part of the frame and does not move the median.
-        """
-        mb = self._bs_median
-        g = _grey_median(small.ravel()[::7]) / mb if mb > 1 else 1.0
-        return min(max(g, 0.5), 2.0)
+        """This frame's brightness over the background's (lighting flicker): the median per-pixel ratio
+        over every 7th pixel, clamped to 0.5–2 (:func:`~trackkit.vision.foreground.frame_gain`)."""
+        return frame_gain(small, self.Bs)
 
     def _diff(self, small: np.ndarray) -> np.ndarray:
-        d = cv2.addWeighted(self.Bs, self.gain(small), small, -1.0, 0.0, dtype=cv2.CV_32F)
-        if self.polarity == "either":
-            d = np.abs(d)
-        return cv2.GaussianBlur(d if self.polarity in ("dark", "either") else -d, BLUR_KSIZE, BLUR_PX)
+        """Blurred contrast at reduced resolution, less the per-pixel threshold excess of the noise map."""
+        d = signed_contrast(small, self.Bs, self.gain(small), self.polarity)
+        d = cv2.GaussianBlur(d, BLUR_KSIZE, BLUR_PX)
+        if self.Ns is not None:
+            d -= threshold_excess(self.Ns, self.threshold, self.ceiling)
+        return d
+
+    def window_threshold(self, win) -> float | np.ndarray:
+        """The threshold over a full-resolution window: the global one, raised per pixel by the noise map."""
+        if self.noise_map is None:
+            return self.threshold
+        x0, y0, x1, y1 = win
+        return self.threshold + threshold_excess(self.noise_map[y0:y1, x0:x1], self.threshold, self.ceiling)
 
     def calibrate(self, frames: list[np.ndarray]) -> None:
         """Noise and an initial threshold from the buffered frames."""
@@ -503,6 +534,7 @@ class _Detector:
         self.noise = max(float(np.median(noises)), 0.5)
         self.base_threshold = max(4.0 * self.noise, 8.0)
         self.threshold = max(self.base_threshold, 0.3 * float(np.median(tops)))
+        self.ceiling = max(self.threshold, CEILING_FRACTION * float(np.median(tops)))
 
     def update_threshold(self, tracks: list[_Tracklet]) -> None:
         """Follow the contrast of the best tracklet so far (30 % of its low contrasts)."""
@@ -512,6 +544,8 @@ class _Detector:
         if len(best.hits) >= 3:
             c = _percentile_linear([b.contrast for b in best.blobs[-60:]], 10.0)
             self.threshold = max(self.base_threshold, 0.3 * c)
+            med = statistics.median([b.contrast for b in best.blobs[-60:]])
+            self.ceiling = max(self.threshold, CEILING_FRACTION * med)
 
     def detect(self, gray: np.ndarray, keep: int = 12) -> list[Candidate]:
         """Candidates (at reduced resolution, in full-resolution pixels), largest first."""
@@ -549,7 +583,7 @@ class _Detector:
             self.B,
             win,
             polarity=self.polarity,
-            threshold=self.threshold,
+            threshold=self.window_threshold(win),  # type: ignore[arg-type]  # cv2.compare takes an array
             open_px=self.open_px,
             noise=self.noise,
         )
@@ -720,28 +754,31 @@ def _seeded(tracks: list[_Tracklet], init: tuple[float, float, int | None], star
     return best
 
 
-def _whole_video_frames(path: str | Path, fps: float | None, n: int) -> list[np.ndarray]:
-    """``n`` grey frames spread evenly over the whole video (for the background of a --start/--end run).
+def _background_model(
+    path: str | Path, fps: float | None, buffered: list[tuple[int, np.ndarray]], *, whole: bool
+) -> BackgroundModel:
+    """The background model of the whole video, however ``--start/--end`` are set.
 
-    The whole file is decoded (streamed; only the ``n`` frames are kept).
+    ``whole``: the buffered frames are the whole video (it ended before the buffer
+    filled); else frames are sampled across the whole file
+    (:func:`~trackkit.vision.foreground.sample_frames`: the buffered ones where they
+    fall in the buffer, the others by seeking), falling back to the buffered frames
+    when the file cannot be sampled.
     """
-    src = open_source(path, fps=fps)
-    total = src.container_frames
-    if total <= 0:
-        return []
-    keep = set(np.linspace(0, total - 1, min(n, total)).round().astype(int).tolist())
-    return [g for k, g in src.frames() if k in keep]
+    if not whole:
+        frames = sample_frames(path, fps=fps, known=dict(buffered))
+        if len(frames) >= 3:
+            return BackgroundModel.from_frames(frames, len(frames))
+    return BackgroundModel.from_frames([g for _, g in buffered])
 
 
 def _auto_polarity(frames: list[np.ndarray], B: np.ndarray, roi) -> str:
     x0, y0, x1, y1 = roi
     dark = bright = 0.0
     Bs = B[y0:y1:4, x0:x1:4]  # every 4th pixel suffices
-    mb = fast_median(Bs.ravel())
     for g in frames[:: max(1, len(frames) // 5)][:5]:
-        gs = g[y0:y1:4, x0:x1:4].astype(np.float32)
-        gain = fast_median(gs.ravel()) / mb if mb > 1 else 1.0  # lighting flicker
-        d = gs - gain * Bs
+        gs = g[y0:y1:4, x0:x1:4]
+        d = -signed_contrast(gs, Bs, frame_gain(gs, Bs), "dark")  # gain: lighting flicker
         dark += float(np.percentile(-d, 99.9))
         bright += float(np.percentile(d, 99.9))
     return "dark" if dark >= bright else "bright"
@@ -786,10 +823,10 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
                 silhouette_offset(robot, opt.view, scale, open_px=opt.open_px)
         if len(buf) >= nbuf:
             break
-    bg_frames = [g for _, g in buf]
-    if opt.start > 0 or opt.end is not None:  # the background from the whole video, not the selection
-        bg_frames = _whole_video_frames(path, opt.fps, 25) or bg_frames
-    B = median_background(bg_frames)
+    model = _background_model(path, opt.fps, buf, whole=len(buf) < nbuf and opt.start == 0)
+    # robot: a slow target's ghost removed region by region; blob: the median (arbitrary scenes hold
+    # other jittering things of the target's polarity, the ball toss's hand-held stick)
+    B = model.resolved()[0] if opt.target == "robot" else model.median
     wl_rejected = False
     if opt.waterline == "none" or opt.view == "top":
         wl = None
@@ -806,11 +843,15 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
         wl_from = "--waterline-px"
     polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
     if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
-        B = median_background(bg_frames, polarity=polarity)
+        B = model.background(polarity)
 
     # detection at reduced resolution (large frames), precise measurement at full resolution
     f = max(1, int(round(math.sqrt((roi[2] - roi[0]) * (roi[3] - roi[1]) / 120_000))))
-    det = _Detector(B, roi, polarity, f, opt.open_px)
+    # the noise map for the robot only: on the ball toss the hand-held stick's high sigma changed which
+    # regions became tracklets, and the first flight frames were lost (g 10.04 -> 10.25 m/s²)
+    det = _Detector(
+        B, roi, polarity, f, opt.open_px, noise_map=model.noise if opt.target == "robot" else None
+    )
     det.calibrate([g for _, g in buf])
     extent_ratio = silhouette_moments(robot, opt.view).length_mm / bl_mm if opt.target == "robot" else 1.0
     tracks: list[_Tracklet] = []
