@@ -90,29 +90,26 @@ def test_noise_map_raises_the_threshold_where_the_scene_varies():
 
 @pytest.mark.parametrize("polarity", ["dark", "bright"])
 def test_slow_target_leaves_the_background(polarity):
-    """A target that travels 0.6 of its length over the clip: the median holds it, the model does not."""
+    """A target that travels one length over the clip: the median holds it, the model does not."""
     rng = np.random.default_rng(5 if polarity == "dark" else 6)
-    bed = _bed(rng, (48, 80), level=130.0, texture=3.0)
+    bed = _bed(rng, (48, 90), level=130.0, texture=3.0)
     sign = -1.0 if polarity == "dark" else 1.0
     frames = []
     for k in range(15):
         f = bed.copy()
-        x0 = 20 + round(18 * k / 14)  # 30 px long, 18 px of travel
+        x0 = 20 + round(30 * k / 14)  # 30 px long, 30 px of travel
         f[14:34, x0 : x0 + 30] += sign * 45.0
         frames.append(_u8(f + rng.normal(0, 1.0, f.shape)))
     model = BackgroundModel.from_frames(frames)
-    core = (slice(16, 32), slice(40, 48))  # covered in every frame: no statistic can clean it
-    swept = (slice(16, 32), slice(30, 40))  # covered in 45-100 % of the frames
-    assert np.median(np.abs(model.median[swept] - bed[swept])) > 20  # the median holds the target
+    held = (slice(16, 32), slice(38, 62))  # covered in 60-93 % of the frames
+    assert np.median(np.abs(model.median[held] - bed[held])) > 20  # the median holds the target
     B, found = model.resolved()
     assert found == polarity
-    assert np.median(np.abs(B[swept] - bed[swept])) < 3
-    # knowing the polarity, the background's own cluster: clean wherever the bed showed twice
-    Bp = model.background(polarity)
-    assert np.median(np.abs(Bp[swept] - bed[swept])) < 3
-    assert np.median(np.abs(Bp[core] - bed[core])) > 20  # (never uncovered: stays, and is not hidden)
-    D = model.contrast(frames[7], polarity, background=B)  # the target at x 29..58, the core 38..49
-    assert np.median(D[16:32, 30:37]) > 30 and np.median(D[16:32, 51:58]) > 30
+    assert np.median(np.abs(B[held] - bed[held])) < 3
+    assert np.abs(B - bed)[:, :15].max() < 5  # the rest of the scene is the median's
+    D = model.contrast(frames[7], polarity, background=B)  # the target at x 35..64
+    assert np.median(D[16:32, 36:64]) > 35
+    assert np.percentile(np.abs(D[:, 66:]), 99) < 8  # no ghost where it is not
 
 
 def test_fast_target_keeps_the_median():
@@ -126,8 +123,7 @@ def test_fast_target_keeps_the_median():
     model = BackgroundModel.from_frames(frames)
     B, polarity = model.resolved()
     assert np.abs(model.median - bed).max() < 6
-    assert np.array_equal(B, model.median)  # where the target passed, the median was the bed already
-    assert polarity == "dark"
+    assert np.array_equal(B, model.median) and polarity is None
 
 
 def test_sample_frames_spread_over_the_whole_video(tmp_path):

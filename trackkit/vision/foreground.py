@@ -47,6 +47,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from scipy.ndimage import binary_fill_holes
 
 from trackkit.errors import InputError
 from trackkit.vision.background import POLARITY_RANK, SHIFT_MIN_GREY, sort_exchange
@@ -70,6 +71,9 @@ CEILING_FRACTION = 0.5
 #: A region's background moves off the median only where another statistic's foreground area
 #: varies over the samples by less than this fraction of the median's (see ``resolved``).
 RESOLVE_MARGIN = 0.6
+#: Samples are divided by their gains only when some gain is this far from 1: on the bundled
+#: side leap (±2.7 % flicker) dividing raised the p95 error from 0.31 to 0.53 px.
+FLICKER_MIN = 0.05
 #: Every how many pixels the gain's medians are taken (the target does not move them).
 _GAIN_STEP = 7
 
@@ -243,6 +247,8 @@ class BackgroundModel:
         plain = np.median(np.stack([f.ravel()[::_GAIN_STEP] for f in picked]), axis=0)
         gains = np.array([_sample_gain(f.ravel()[::_GAIN_STEP], plain) for f in picked])
         gains = gains / float(np.median(gains))
+        if np.max(np.abs(gains - 1.0)) < FLICKER_MIN:  # weak flicker: the per-frame gain handles it
+            gains = np.ones_like(gains)
         stack = np.empty((len(picked), *picked[0].shape), np.uint8)
         for i, (f, g) in enumerate(zip(picked, gains, strict=True)):
             if abs(g - 1.0) < 1e-3:
@@ -300,19 +306,26 @@ class BackgroundModel:
         # the scene's typical noise, not the pixel's own (where a target sat, its noise map holds the
         # target's contrast); where the whole scene varies (a flowing bed) the cluster is the median
         width = np.float32(max(SHIFT_MIN_GREY, K_NOISE * float(np.median(self.noise))))
+        take = np.take_along_axis
         if polarity == "dark":
             edge = self.ordered[n - 2].astype(np.float32)
             k = np.count_nonzero(self.ordered >= edge - width, axis=0)
             lo_i, hi_i = n - k + (k - 1) // 2, n - k + k // 2  # the middle of the top k
+            first, beyond = n - k, np.maximum(n - k - 1, 0)  # the cluster's darkest, the next darker
         else:
             edge = self.ordered[1].astype(np.float32)
             k = np.count_nonzero(self.ordered <= edge + width, axis=0)
             lo_i, hi_i = (k - 1) // 2, k // 2
-        take = np.take_along_axis
-        cluster = 0.5 * (
-            take(self.ordered, lo_i[None], axis=0)[0].astype(np.float32)
-            + take(self.ordered, hi_i[None], axis=0)[0]
-        )
+            first, beyond = k - 1, np.minimum(k, n - 1)
+
+        def at(i: np.ndarray) -> np.ndarray:
+            return take(self.ordered, i[None], axis=0)[0].astype(np.float32)
+
+        cluster = 0.5 * (at(lo_i) + at(hi_i))
+        # the cluster only where it is one (a gap of half its width to the other samples: bed and
+        # target); where the samples spread evenly (waves, a meniscus, texture) the rank statistic
+        bimodal = (np.abs(at(first) - at(beyond)) > 0.5 * width) & (k < n)
+        cluster = np.where(bimodal, cluster, self._rank(polarity))
         return np.where(np.abs(cluster - self.median) > SHIFT_MIN_GREY, cluster, self.median).astype(
             np.float32
         )
@@ -325,22 +338,24 @@ class BackgroundModel:
             np.float32
         )
 
-    def resolved(self) -> tuple[np.ndarray, str | None]:
+    def resolved(self, polarity: str | None = None) -> tuple[np.ndarray, str | None]:
         """The background with the target's ghost removed region by region, and the target's polarity.
 
-        Where the dark-target and the bright-target backgrounds (:meth:`background`)
-        differ, something covered the pixels in some of the samples: the target, slow
-        or fast. Such pixels are grouped into connected regions, and each region takes
-        the one of the two that continues its surroundings: the closer (mean absolute
-        difference) to the median outside the region filled in inwards
-        (``cv2.inpaint``, Telea). The background surrounds the target, so the statistic
-        that holds the target (a ghost of the target's grey level) stands out from its
-        surroundings, the one that holds the bed does not. Pixels outside the regions
-        keep the median; a region that fills most of the frame (something varies
-        everywhere: a flowing bed) keeps it too.
+        Candidates: the median, and for each target polarity (only ``polarity``'s when
+        it is ``dark`` or ``bright``) its rank statistic and its cluster
+        (:meth:`background`). Where they differ from the median, something covered the
+        pixels in some of the samples (the target, slow or fast; splash; a bubble).
+        Such pixels are grouped into connected regions, and each region takes the
+        candidate that best continues its surroundings: the smallest mean absolute
+        difference from the median outside the region filled in inwards
+        (``cv2.inpaint``, Telea). The background surrounds the target, so a candidate
+        that holds the target (or a splash) stands out from its surroundings, the one
+        that holds the bed does not. Pixels outside the regions keep the median; so
+        does a region that fills most of the frame (something varies everywhere: a
+        flowing bed) and, at equal fit, every region.
 
-        Returns the background (float32) and the polarity the regions agree on, by
-        area (None where no region was found).
+        Returns the background (float32) and the polarity the regions that moved
+        off the median agree on, by area (None where none did).
 
         Examples
         --------
@@ -356,30 +371,46 @@ class BackgroundModel:
         """
         if self.samples < 5:
             return self.median, None
-        Bd, Bb = self.background("dark"), self.background("bright")
-        disturbed = (np.abs(Bd - Bb) > SHIFT_MIN_GREY).astype(np.uint8)
-        if not disturbed.any():
+        sides = [polarity] if polarity in POLARITY_RANK else ["dark", "bright"]
+        cands = [self.median]
+        side_of = [None]
+        for p in sides:
+            cands += [self._rank(p), self.background(p)]
+            side_of += [p, p]
+        moved = np.zeros(self.median.shape, bool)
+        for c in cands[1:]:
+            moved |= np.abs(c - self.median) > SHIFT_MIN_GREY
+        if not moved.any():
             return self.median, None
-        grown = cv2.dilate(disturbed, np.ones((5, 5), np.uint8))
+        # regions: every pixel whose samples spread (what the target swept, not only where a
+        # candidate moves off the median), so that what surrounds a region is untouched scene
+        n = self.samples
+        width = max(SHIFT_MIN_GREY, K_NOISE * float(np.median(self.noise)))
+        swept = cv2.subtract(self.ordered[n - 2], self.ordered[1]) > width
+        grown = cv2.dilate((moved | swept).astype(np.uint8), np.ones((5, 5), np.uint8))
+        # with their holes (a core the target never left): the surroundings are outside
+        grown = binary_fill_holes(grown).astype(np.uint8)
         n_reg, labels = cv2.connectedComponents(grown, connectivity=8, ltype=cv2.CV_16U)
-        inside = disturbed > 0
-        lab_in = labels[inside].astype(np.int64)
-        size = np.bincount(lab_in, minlength=n_reg).astype(float)
+        lab = labels[moved].astype(np.int64)
+        size = np.bincount(lab, minlength=n_reg).astype(float)
         # what the surroundings predict inside each region: the median outside, filled in inwards
         pred = cv2.inpaint(cv2.convertScaleAbs(self.median), grown, 3, cv2.INPAINT_TELEA).astype(np.float32)
-        err_d = np.bincount(lab_in, np.abs(Bd - pred)[inside], minlength=n_reg)
-        err_b = np.bincount(lab_in, np.abs(Bb - pred)[inside], minlength=n_reg)
-        choice = np.where(err_d <= err_b, 1, 2)
-        # a region that fills most of the frame (something varies everywhere: a flowing bed) has no
-        # surroundings to compare with; a region with no pixel that differs has nothing to choose
+        err = np.stack([np.bincount(lab, np.abs(c - pred)[moved], minlength=n_reg) for c in cands])
+        choice = np.argmin(err, axis=0)  # the first (the median) at equal fit
         extent = np.bincount(labels.ravel().astype(np.int64), minlength=n_reg)
         choice[(extent > 0.5 * labels.size) | (size == 0)] = 0
         choice[0] = 0
-        pick = choice[labels] * inside
-        out = np.where(pick == 1, Bd, np.where(pick == 2, Bb, self.median)).astype(np.float32)
-        dark, bright = size[choice == 1].sum(), size[choice == 2].sum()
-        polarity = None if dark == bright == 0 else ("dark" if dark >= bright else "bright")
-        return out, polarity
+        pick = np.where(moved, choice[labels], 0)
+        out = self.median.copy()
+        for ci in range(1, len(cands)):
+            sel = pick == ci
+            out[sel] = cands[ci][sel]
+        area = {
+            p: float(sum(size[choice == ci].sum() for ci in range(1, len(cands)) if side_of[ci] == p))
+            for p in sides
+        }
+        best = max(area, key=lambda p: area[p])
+        return out.astype(np.float32), (best if area[best] > 0 else None)
 
     def gain(self, frame: np.ndarray) -> float:
         """This frame's gain against the background (:func:`frame_gain`)."""

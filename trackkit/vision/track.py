@@ -842,8 +842,8 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
             raise InputError(f"--waterline-px: expected a row inside 0..{H - 1}, found {wl}")
         wl_from = "--waterline-px"
     polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
-    if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
-        B = model.background(polarity)
+    if opt.target == "robot" and polarity != "either":  # on the target's own side: a slow robot leaves it
+        B = model.resolved(polarity)[0]  # (either: the per-region choice of both sides, above)
 
     # detection at reduced resolution (large frames), precise measurement at full resolution
     f = max(1, int(round(math.sqrt((roi[2] - roi[0]) * (roi[3] - roi[1]) / 120_000))))
