@@ -14,7 +14,6 @@ from trackkit.vision.foreground import (
     BackgroundModel,
     sample_frames,
     spread_indices,
-    threshold_excess,
 )
 
 
@@ -62,30 +61,22 @@ def test_per_region_polarity_either_sees_both():
     assert dark[12:18, 7:13].max() < 0  # one polarity per clip misses the other region's target
 
 
-def test_noise_map_raises_the_threshold_where_the_scene_varies():
-    """A flowing bed on the right half (new texture every frame), a still one on the left."""
+def test_noise_map_is_high_where_the_scene_varies():
+    """A flowing bed over two thirds of the frame (new texture every frame), a still one elsewhere."""
     rng = np.random.default_rng(4)
     still = _bed(rng)
     frames = []
     for _ in range(15):
         f = still.copy()
-        f[:, 32:] = _bed(rng, (48, 32), texture=12.0)
+        f[:, 22:] = _bed(rng, (48, 42), texture=12.0)
         frames.append(_u8(f + rng.normal(0, 1.0, f.shape)))
     model = BackgroundModel.from_frames(frames)
-    assert np.median(model.noise[:, :28]) < 2.5
-    assert np.median(model.noise[:, 36:]) > 8.0
-    excess = threshold_excess(model.noise, 12.0)
-    assert np.median(excess[:, :28]) == 0 and np.median(excess[:, 36:]) > 15
-    # the per-pixel threshold: a 40-grey-level target on the still half passes; the texture does not
-    f = still.copy()
-    f[:, 32:] = _bed(rng, (48, 32), texture=12.0)
-    f[15:30, 5:20] -= 40.0
-    D = model.contrast(_u8(f), "either") - excess
-    assert D[17:28, 7:18].min() > 12.0
-    assert np.mean(D[:, 36:] > 12.0) < 0.01
-    # never above the ceiling: a target on the flowing half with 3x the ceiling's contrast stays whole
-    capped = threshold_excess(model.noise, 12.0, ceiling=20.0)
-    assert capped.max() == pytest.approx(8.0)
+    assert np.median(model.noise[:, :16]) < 2.5
+    assert 8.0 < np.median(model.noise[:, 28:]) < 18.0  # about the texture's 12 grey levels
+    # a bed that varies everywhere is no slow target: the background there stays the median
+    for polarity in (None, "dark", "bright"):
+        B, _ = model.resolved(polarity)
+        assert np.abs(B - model.median)[:, 28:].max() == 0
 
 
 @pytest.mark.parametrize("polarity", ["dark", "bright"])

@@ -23,9 +23,14 @@ The foreground **contrast** of a frame (:meth:`BackgroundModel.contrast`) is, in
 grey levels, ``g B - I`` (dark target), ``I - g B`` (bright) or ``|g B - I|``
 (``either``: the polarity is decided per pixel, hence per region: a dark target
 on a light region and a bright one on a dark region are both foreground in the
-same clip), with ``g`` the frame's gain. A pixel is foreground where the
-contrast exceeds the larger of the tracker's threshold and :data:`K_NOISE`
-times its own ``sigma(x)`` (:func:`threshold_excess`).
+same clip), with ``g`` the frame's gain.
+
+The noise map sets the scale at which a pixel's samples split into clusters (the
+target's and the scene's; :meth:`BackgroundModel.background`). It is not used as a
+per-pixel threshold: on the bundled nuisance scenes (``benchmarks/bench_foreground.py``)
+a threshold of ``max(threshold, 4 sigma(x))``, capped at half the target's contrast, cut
+the target's own edges where a slow target had sat and lost more frames than the
+flowing texture it removed (flowing bed: 70 frames with a position instead of 189 of 540).
 
 Examples
 --------
@@ -40,7 +45,6 @@ True
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -64,10 +68,8 @@ LARGE_PX = 600_000
 NOISE_QUANTILE = 0.25
 #: ... divided by that quantile of |N(0, 1)| (so it is a Gaussian sigma).
 _ABS_NORMAL_Q25 = 0.31864
-#: A pixel is foreground only where its contrast exceeds this many times its own noise.
+#: Noise scale (times the median of the noise map) that separates a pixel's clusters of samples.
 K_NOISE = 4.0
-#: ... but never above this fraction of the target's contrast (where its edge is half covered).
-CEILING_FRACTION = 0.5
 #: A region's background moves off the median only where another statistic's foreground area
 #: varies over the samples by less than this fraction of the median's (see ``resolved``).
 RESOLVE_MARGIN = 0.6
@@ -373,7 +375,7 @@ class BackgroundModel:
             return self.median, None
         sides = [polarity] if polarity in POLARITY_RANK else ["dark", "bright"]
         cands = [self.median]
-        side_of = [None]
+        side_of: list[str | None] = [None]
         for p in sides:
             cands += [self._rank(p), self.background(p)]
             side_of += [p, p]
@@ -447,24 +449,3 @@ def signed_contrast(frame: np.ndarray, B: np.ndarray, gain: float, polarity: str
     if polarity == "either":
         return np.abs(d)
     return d if polarity == "dark" else -d
-
-
-def threshold_excess(
-    noise: np.ndarray, threshold: float, ceiling: float = math.inf, k: float = K_NOISE
-) -> np.ndarray:
-    """Per-pixel amount by which ``k·sigma(x)`` exceeds the global threshold, at most ``ceiling − threshold``.
-
-    Subtracted from a contrast image before it is compared with ``threshold``, it
-    makes the comparison ``contrast > clip(k·sigma(x), threshold, ceiling)``. The
-    tracker sets ``ceiling`` to :data:`CEILING_FRACTION` of the target's contrast, so
-    the target stays whole where something else moves behind it.
-
-    Examples
-    --------
-    >>> threshold_excess(np.array([1.0, 5.0, 50.0], np.float32), 12.0, 40.0).tolist()
-    [0.0, 8.0, 28.0]
-    """
-    excess = cv2.max(noise * np.float32(k) - np.float32(threshold), 0.0)
-    if math.isfinite(ceiling):
-        excess = cv2.min(excess, float(max(ceiling - threshold, 0.0)))
-    return excess

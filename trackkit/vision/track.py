@@ -66,12 +66,10 @@ from trackkit.trial import Trial, make_trial
 from trackkit.vision.background import buffer_frames, detect_waterline
 from trackkit.vision.calibrate import read_calibration
 from trackkit.vision.foreground import (
-    CEILING_FRACTION,
     BackgroundModel,
     frame_gain,
     sample_frames,
     signed_contrast,
-    threshold_excess,
 )
 from trackkit.vision.quality import (
     SCORE_MIN,
@@ -453,15 +451,7 @@ class _Tracklet:
 class _Detector:
     """Candidate regions at reduced resolution; precise soft-edged moments at full resolution."""
 
-    def __init__(
-        self,
-        B: np.ndarray,
-        roi,
-        polarity: str,
-        factor: int,
-        open_px: int,
-        noise_map: np.ndarray | None = None,
-    ) -> None:
+    def __init__(self, B: np.ndarray, roi, polarity: str, factor: int, open_px: int) -> None:
         self.B = B
         self.roi = roi
         self.polarity = polarity
@@ -474,20 +464,6 @@ class _Detector:
             if factor > 1
             else Br
         )
-        # per-pixel noise (the background model's sigma(x)): where the scene itself varies (a flowing
-        # bed, waves) a pixel is foreground only beyond K_NOISE times it; None: the global noise only
-        self.noise_map = noise_map
-        self.Ns = None
-        if noise_map is not None:
-            Nr = noise_map[y0:y1, x0:x1]
-            self.Ns = (
-                cv2.resize(Nr, None, fx=1 / factor, fy=1 / factor, interpolation=cv2.INTER_AREA)
-                if factor > 1
-                else Nr
-            )
-        # ... but never above half the target's contrast (once estimated): the target stays whole
-        # where something else moves behind it
-        self.ceiling = math.inf
         self.noise = 2.0
         self.threshold = 12.0
         self.base_threshold = 12.0
@@ -509,19 +485,9 @@ class _Detector:
         return frame_gain(small, self.Bs)
 
     def _diff(self, small: np.ndarray) -> np.ndarray:
-        """Blurred contrast at reduced resolution, less the per-pixel threshold excess of the noise map."""
+        """Blurred contrast at reduced resolution (grey levels)."""
         d = signed_contrast(small, self.Bs, self.gain(small), self.polarity)
-        d = cv2.GaussianBlur(d, BLUR_KSIZE, BLUR_PX)
-        if self.Ns is not None:
-            d -= threshold_excess(self.Ns, self.threshold, self.ceiling)
-        return d
-
-    def window_threshold(self, win) -> float | np.ndarray:
-        """The threshold over a full-resolution window: the global one, raised per pixel by the noise map."""
-        if self.noise_map is None:
-            return self.threshold
-        x0, y0, x1, y1 = win
-        return self.threshold + threshold_excess(self.noise_map[y0:y1, x0:x1], self.threshold, self.ceiling)
+        return cv2.GaussianBlur(d, BLUR_KSIZE, BLUR_PX)
 
     def calibrate(self, frames: list[np.ndarray]) -> None:
         """Noise and an initial threshold from the buffered frames."""
@@ -534,7 +500,6 @@ class _Detector:
         self.noise = max(float(np.median(noises)), 0.5)
         self.base_threshold = max(4.0 * self.noise, 8.0)
         self.threshold = max(self.base_threshold, 0.3 * float(np.median(tops)))
-        self.ceiling = max(self.threshold, CEILING_FRACTION * float(np.median(tops)))
 
     def update_threshold(self, tracks: list[_Tracklet]) -> None:
         """Follow the contrast of the best tracklet so far (30 % of its low contrasts)."""
@@ -544,8 +509,6 @@ class _Detector:
         if len(best.hits) >= 3:
             c = _percentile_linear([b.contrast for b in best.blobs[-60:]], 10.0)
             self.threshold = max(self.base_threshold, 0.3 * c)
-            med = statistics.median([b.contrast for b in best.blobs[-60:]])
-            self.ceiling = max(self.threshold, CEILING_FRACTION * med)
 
     def detect(self, gray: np.ndarray, keep: int = 12) -> list[Candidate]:
         """Candidates (at reduced resolution, in full-resolution pixels), largest first."""
@@ -583,7 +546,7 @@ class _Detector:
             self.B,
             win,
             polarity=self.polarity,
-            threshold=self.window_threshold(win),  # type: ignore[arg-type]  # cv2.compare takes an array
+            threshold=self.threshold,
             open_px=self.open_px,
             noise=self.noise,
         )
@@ -847,11 +810,7 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
 
     # detection at reduced resolution (large frames), precise measurement at full resolution
     f = max(1, int(round(math.sqrt((roi[2] - roi[0]) * (roi[3] - roi[1]) / 120_000))))
-    # the noise map for the robot only: on the ball toss the hand-held stick's high sigma changed which
-    # regions became tracklets, and the first flight frames were lost (g 10.04 -> 10.25 m/s²)
-    det = _Detector(
-        B, roi, polarity, f, opt.open_px, noise_map=model.noise if opt.target == "robot" else None
-    )
+    det = _Detector(B, roi, polarity, f, opt.open_px)
     det.calibrate([g for _, g in buf])
     extent_ratio = silhouette_moments(robot, opt.view).length_mm / bl_mm if opt.target == "robot" else 1.0
     tracks: list[_Tracklet] = []
