@@ -56,12 +56,12 @@ from scipy.ndimage import binary_fill_holes
 from trackkit.errors import InputError
 from trackkit.vision.background import POLARITY_RANK, SHIFT_MIN_GREY, sort_exchange
 
-#: Frames sampled for the background: 25 in frames under 0.6 Mpx, 13 in larger ones (seeking a
+#: Frames sampled for the background: 25 in frames under 0.6 Mpx, 9 in larger ones (seeking a
 #: long video costs about a GOP of decoding per sample: the whole-video background stays a small
 #: fraction of one decode pass). (49 small ones changed which frames of the real ball toss
 #: associate, g 10.04 -> 10.24 m/s².)
 SAMPLES_SMALL = 25
-SAMPLES_LARGE = 13
+SAMPLES_LARGE = 9
 LARGE_PX = 600_000
 #: The noise map is this quantile of the per-pixel |deviation from the median| over the
 #: samples (robust to a target covering the pixel in up to 1 - NOISE_QUANTILE of them) ...
@@ -93,7 +93,7 @@ def sample_count(width: int, height: int) -> int:
     Examples
     --------
     >>> sample_count(640, 480), sample_count(1280, 720)
-    (25, 13)
+    (25, 9)
     """
     return SAMPLES_LARGE if width * height >= LARGE_PX else SAMPLES_SMALL
 
