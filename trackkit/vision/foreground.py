@@ -354,7 +354,8 @@ class BackgroundModel:
         that holds the target (or a splash) stands out from its surroundings, the one
         that holds the bed does not. Pixels outside the regions keep the median; so
         does a region that fills most of the frame (something varies everywhere: a
-        flowing bed) and, at equal fit, every region.
+        flowing bed), one whose shift is within twice the noise map there (the
+        scene's own variation) and, at equal fit, every region.
 
         Returns the background (float32) and the polarity the regions that moved
         off the median agree on, by area (None where none did).
@@ -388,7 +389,9 @@ class BackgroundModel:
         # candidate moves off the median), so that what surrounds a region is untouched scene
         n = self.samples
         width = max(SHIFT_MIN_GREY, K_NOISE * float(np.median(self.noise)))
-        swept = cv2.subtract(self.ordered[n - 2], self.ordered[1]) > width
+        # (twice the clusters' width: the second-brightest minus the second-darkest of 25 samples of
+        # pure noise is already about 3.5 sigma)
+        swept = cv2.subtract(self.ordered[n - 2], self.ordered[1]) > 2 * width
         grown = cv2.dilate((moved | swept).astype(np.uint8), np.ones((5, 5), np.uint8))
         # with their holes (a core the target never left): the surroundings are outside
         grown = binary_fill_holes(grown).astype(np.uint8)
@@ -401,6 +404,12 @@ class BackgroundModel:
         choice = np.argmin(err, axis=0)  # the first (the median) at equal fit
         extent = np.bincount(labels.ravel().astype(np.int64), minlength=n_reg)
         choice[(extent > 0.5 * labels.size) | (size == 0)] = 0
+        # a shift within the scene's own variation there (a flowing bed's texture) is no target's
+        noise_in = np.bincount(lab, self.noise[moved], minlength=n_reg) / np.maximum(size, 1)
+        shift = np.stack(
+            [np.bincount(lab, np.abs(c - self.median)[moved], minlength=n_reg) for c in cands]
+        ) / np.maximum(size, 1)
+        choice[shift[choice, np.arange(n_reg)] <= 2.0 * noise_in] = 0
         choice[0] = 0
         pick = np.where(moved, choice[labels], 0)
         out = self.median.copy()
