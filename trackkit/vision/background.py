@@ -1,24 +1,13 @@
-"""Background model and water line.
+"""Order statistics of frames, and the water line.
 
-The background is a per-pixel order statistic of up to 25 frames (9 in frames of
-0.5 Mpx or more, sorted by an exchange network of ``cv2.min``/``cv2.max``) spread
-evenly over a buffer of the first frames (the whole video when it fits, see
-:data:`BUFFER_BYTES`): a target that moves during the buffer disappears from it.
-With an unknown polarity the statistic is the median, so a pixel the target covers
-in fewer than half of the sampled frames is clean. Once the polarity is known, the
-statistic moves to the background's side (:data:`POLARITY_RANK`: the 7th of 9
-for a dark target, the 3rd for a bright one), so a pixel the target covers in up
-to two thirds of the sampled frames is clean — a slow target filmed at a high
-frame rate still leaves the background. The shifted statistic is used only where
-it differs from the median by more than :data:`SHIFT_MIN_GREY` (where a target sat),
-so static texture and noise keep the median. The tracker uses it for the robot
-target (a tank scene whose only moving body is the robot); ``--target blob`` keeps
-the median, since arbitrary scenes hold other jittering things of the target's
-polarity (the ball toss's hand-held stick) that the shifted statistic would turn
-into targets. A target that stays put longer stays in
-the background; its "ghost" after it leaves has the wrong sign and is ignored.
-Slow global lighting changes are corrected per frame by a gain measured on the
-border of the search window (see :mod:`trackkit.vision.segment`).
+The tracker's background model is :class:`trackkit.vision.foreground.BackgroundModel`
+(frames sampled across the whole video, flicker-normalised, a noise map, a slow
+target's ghost removed region by region). This module holds the pieces it builds on:
+the exchange networks of ``cv2.min``/``cv2.max`` that sort a few images per pixel
+(:func:`sort_exchange`, :func:`median9`), the rank of the background's side for a known
+target polarity (:data:`POLARITY_RANK`: the 7th of 9 for a dark target, the 3rd for a
+bright one) and the minimum shift (:data:`SHIFT_MIN_GREY`) below which the median is
+kept. :func:`median_background` is the older order statistic of a list of frames.
 
 The water line (side view) is the row of the strongest step between the mean
 brightness of the rows above and below, in the background, refined to sub-pixel
