@@ -128,3 +128,28 @@ def test_sample_frames_spread_over_the_whole_video(tmp_path):
     got = [round(float(np.median(f)) / 3) for f in frames]
     assert abs(np.array(got) - np.array(want)).max() <= 1, (got, want)
     assert want[0] == 0 and want[-1] == 79
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("polarity", ["dark", "bright"])
+def test_slow_leap_tracked_end_to_end(tmp_path, polarity):
+    """A leap filmed at 895 fps: 1.4 body lengths of travel over the 90 frames (the median held the robot:
+    the auto polarity came out wrong and 76 of 90 frames were lost)."""
+    from trackkit.config import load_robot
+    from trackkit.vision.scenes import random_scene, render_scene
+    from trackkit.vision.track import TrackOptions, track_video
+
+    robot = load_robot()
+    scene = random_scene(
+        2002, "side", 90, max_size=(640, 400), robot=robot, clean=True,
+        contrast_gl=32.0, polarity=polarity, noise_gl=2.4, codec="FFV1",
+    )  # fmt: skip
+    assert scene.travel_bl < 1.5 and scene.fps > 800
+    scene = render_scene(scene, tmp_path, robot)
+    opts = TrackOptions(view="side", px_per_mm=scene.px_per_mm, waterline=scene.waterline_px, fps=scene.fps)
+    result = track_video(scene.path, opts, robot)
+    d, gt = result.trial.data, scene.truth
+    err = np.hypot(d["x_px"] - gt["x_px"], d["y_px"] - gt["y_px"]).to_numpy()
+    assert result.info["polarity"] == polarity
+    assert (d["flag"] == "ok").mean() >= 0.9
+    assert np.nanmedian(err) <= 0.5
