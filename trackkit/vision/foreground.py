@@ -374,17 +374,30 @@ class BackgroundModel:
         """
         if self.samples < 5:
             return self.median, None
-        sides = [polarity] if polarity in POLARITY_RANK else ["dark", "bright"]
-        cands = [self.median]
-        side_of: list[str | None] = [None]
-        for p in sides:
-            cands += [self._rank(p), self.background(p)]
-            side_of += [p, p]
+        if polarity in POLARITY_RANK:
+            out, _, total = self._resolve_side(polarity)
+            return out, (polarity if total > 0 else None)
+        # each side on its own (one side's candidates moving off the median in a textured bed
+        # must not merge the other side's target region into one frame-filling region); per
+        # pixel, the side whose region fits its surroundings better
+        (out_d, gain_d, total_d), (out_b, gain_b, total_b) = (
+            self._resolve_side(p) for p in ("dark", "bright")
+        )
+        out = np.where(gain_b > gain_d, out_b, out_d).astype(np.float32)
+        if max(total_d, total_b) <= 0:
+            return out, None
+        return out, ("dark" if total_d >= total_b else "bright")
+
+    def _resolve_side(self, polarity: str) -> tuple[np.ndarray, np.ndarray, float]:
+        """:meth:`resolved` for one polarity: the background, each pixel's fit gain (its region's error
+        with the median minus with the chosen candidate, per pixel), and the total gain."""
+        cands = [self.median, self._rank(polarity), self.background(polarity)]
         moved = np.zeros(self.median.shape, bool)
         for c in cands[1:]:
             moved |= np.abs(c - self.median) > SHIFT_MIN_GREY
+        none = np.zeros(self.median.shape, np.float32)
         if not moved.any():
-            return self.median, None
+            return self.median, none, 0.0
         # regions: every pixel whose samples spread (what the target swept, not only where a
         # candidate moves off the median), so that what surrounds a region is untouched scene
         n = self.samples
@@ -413,15 +426,12 @@ class BackgroundModel:
         choice[0] = 0
         pick = np.where(moved, choice[labels], 0)
         out = self.median.copy()
-        for ci in range(1, len(cands)):
+        for ci in (1, 2):
             sel = pick == ci
             out[sel] = cands[ci][sel]
-        area = {
-            p: float(sum(size[choice == ci].sum() for ci in range(1, len(cands)) if side_of[ci] == p))
-            for p in sides
-        }
-        best = max(area, key=lambda p: area[p])
-        return out.astype(np.float32), (best if area[best] > 0 else None)
+        gain = err[0] - err[choice, np.arange(n_reg)]
+        gain_px = np.where(moved, (gain / np.maximum(size, 1))[labels], 0.0).astype(np.float32)
+        return out.astype(np.float32), gain_px, float(gain.sum())
 
     def gain(self, frame: np.ndarray) -> float:
         """This frame's gain against the background (:func:`frame_gain`)."""
