@@ -355,7 +355,10 @@ class BackgroundModel:
         that holds the bed does not. Pixels outside the regions keep the median; so
         does a region that fills most of the frame (something varies everywhere: a
         flowing bed), one whose shift is within twice the noise map there (the
-        scene's own variation) and, at equal fit, every region.
+        scene's own variation) and, at equal fit, every region. A hole of a region
+        that moved off the median (a core the target covered in every sample: it
+        travelled less than its own length) takes the surroundings' prediction where
+        the median there is on the target's side of it.
 
         Returns the background (float32) and the polarity the regions that moved
         off the median agree on, by area (None where none did).
@@ -407,7 +410,9 @@ class BackgroundModel:
         swept = cv2.subtract(self.ordered[n - 2], self.ordered[1]) > 2 * width
         grown = cv2.dilate((moved | swept).astype(np.uint8), np.ones((5, 5), np.uint8))
         # with their holes (a core the target never left): the surroundings are outside
-        grown = binary_fill_holes(grown).astype(np.uint8)
+        filled = binary_fill_holes(grown)
+        core = filled & ~(moved | swept)  # the holes, and the dilation's rim around them
+        grown = filled.astype(np.uint8)
         n_reg, labels = cv2.connectedComponents(grown, connectivity=8, ltype=cv2.CV_16U)
         lab = labels[moved].astype(np.int64)
         size = np.bincount(lab, minlength=n_reg).astype(float)
@@ -429,6 +434,28 @@ class BackgroundModel:
         for ci in (1, 2):
             sel = pick == ci
             out[sel] = cands[ci][sel]
+        # a core the target covered in every sample, inside a region where it moved off the median:
+        # the surroundings' prediction, where the median there is on the target's side of it
+        # only where the prediction is trustworthy: a shift beyond 3 times the texture of the
+        # region's surroundings (the filled-in bed is smooth; on a textured bed the guess costs more
+        # than the core: the bundled top turn's p95 0.40 -> 0.55 px)
+        ring_lab = cv2.dilate(labels, np.ones((9, 9), np.uint8))
+        ring = (grown == 0) & (ring_lab > 0)
+        rl = ring_lab[ring].astype(np.int64)
+        rv = self.median[ring].astype(np.float64)
+        rn = np.maximum(np.bincount(rl, minlength=n_reg), 1)
+        ring_std = np.sqrt(
+            np.maximum(
+                np.bincount(rl, rv * rv, minlength=n_reg) / rn
+                - (np.bincount(rl, rv, minlength=n_reg) / rn) ** 2,
+                0,
+            )
+        )
+        sign = 1.0 if polarity == "dark" else -1.0
+        core &= (choice[labels] > 0) & (
+            sign * (pred - self.median) > np.maximum(SHIFT_MIN_GREY, 3 * ring_std[labels])
+        )
+        out[core] = pred[core]
         gain = err[0] - err[choice, np.arange(n_reg)]
         gain_px = np.where(moved, (gain / np.maximum(size, 1))[labels], 0.0).astype(np.float32)
         return out.astype(np.float32), gain_px, float(gain.sum())
