@@ -46,7 +46,7 @@ True
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -223,6 +223,7 @@ class BackgroundModel:
     noise: np.ndarray
     gains: tuple[float, ...]
     stack: np.ndarray | None = None
+    _cache: dict = field(default_factory=dict, repr=False)  # per-side statistics, computed once
 
     @property
     def samples(self) -> int:
@@ -304,6 +305,12 @@ class BackgroundModel:
         """
         if polarity not in POLARITY_RANK or self.samples < 3:
             return self.median
+        key = ("cluster", polarity)
+        if key not in self._cache:
+            self._cache[key] = self._cluster(polarity)
+        return self._cache[key]
+
+    def _cluster(self, polarity: str) -> np.ndarray:
         n = self.samples
         # the scene's typical noise, not the pixel's own (where a target sat, its noise map holds the
         # target's contrast); where the whole scene varies (a flowing bed) the cluster is the median
@@ -394,6 +401,12 @@ class BackgroundModel:
     def _resolve_side(self, polarity: str) -> tuple[np.ndarray, np.ndarray, float]:
         """:meth:`resolved` for one polarity: the background, each pixel's fit gain (its region's error
         with the median minus with the chosen candidate, per pixel), and the total gain."""
+        key = ("resolved", polarity)
+        if key not in self._cache:
+            self._cache[key] = self._resolve_one(polarity)
+        return self._cache[key]
+
+    def _resolve_one(self, polarity: str) -> tuple[np.ndarray, np.ndarray, float]:
         cands = [self.median, self._rank(polarity), self.background(polarity)]
         moved = np.zeros(self.median.shape, bool)
         for c in cands[1:]:
@@ -408,6 +421,18 @@ class BackgroundModel:
         # (twice the clusters' width: the second-brightest minus the second-darkest of 25 samples of
         # pure noise is already about 3.5 sigma)
         swept = cv2.subtract(self.ordered[n - 2], self.ordered[1]) > 2 * width
+        # the work is done in the bounding box of what moved, with a margin for the surroundings
+        ys, xs = np.nonzero(moved | swept)
+        H, W = int(moved.shape[0]), int(moved.shape[1])
+        m = 16
+        box = (
+            slice(max(ys.min() - m, 0), min(ys.max() + m + 1, H)),
+            slice(max(xs.min() - m, 0), min(xs.max() + m + 1, W)),
+        )
+        full_size = moved.size
+        med, noi = self.median[box], self.noise[box]
+        cands = [c[box] for c in cands]
+        moved, swept = moved[box], swept[box]
         grown = cv2.dilate((moved | swept).astype(np.uint8), np.ones((5, 5), np.uint8))
         # with their holes (a core the target never left): the surroundings are outside
         filled = binary_fill_holes(grown)
@@ -417,20 +442,20 @@ class BackgroundModel:
         lab = labels[moved].astype(np.int64)
         size = np.bincount(lab, minlength=n_reg).astype(float)
         # what the surroundings predict inside each region: the median outside, filled in inwards
-        pred = cv2.inpaint(cv2.convertScaleAbs(self.median), grown, 3, cv2.INPAINT_TELEA).astype(np.float32)
+        pred = cv2.inpaint(cv2.convertScaleAbs(med), grown, 3, cv2.INPAINT_TELEA).astype(np.float32)
         err = np.stack([np.bincount(lab, np.abs(c - pred)[moved], minlength=n_reg) for c in cands])
         choice = np.argmin(err, axis=0)  # the first (the median) at equal fit
         extent = np.bincount(labels.ravel().astype(np.int64), minlength=n_reg)
-        choice[(extent > 0.5 * labels.size) | (size == 0)] = 0
+        choice[(extent > 0.5 * full_size) | (size == 0)] = 0
         # a shift within the scene's own variation there (a flowing bed's texture) is no target's
-        noise_in = np.bincount(lab, self.noise[moved], minlength=n_reg) / np.maximum(size, 1)
+        noise_in = np.bincount(lab, noi[moved], minlength=n_reg) / np.maximum(size, 1)
         shift = np.stack(
-            [np.bincount(lab, np.abs(c - self.median)[moved], minlength=n_reg) for c in cands]
+            [np.bincount(lab, np.abs(c - med)[moved], minlength=n_reg) for c in cands]
         ) / np.maximum(size, 1)
         choice[shift[choice, np.arange(n_reg)] <= 2.0 * noise_in] = 0
         choice[0] = 0
         pick = np.where(moved, choice[labels], 0)
-        out = self.median.copy()
+        out = med.copy()
         for ci in (1, 2):
             sel = pick == ci
             out[sel] = cands[ci][sel]
@@ -442,7 +467,7 @@ class BackgroundModel:
         ring_lab = cv2.dilate(labels, np.ones((9, 9), np.uint8))
         ring = (grown == 0) & (ring_lab > 0)
         rl = ring_lab[ring].astype(np.int64)
-        rv = self.median[ring].astype(np.float64)
+        rv = med[ring].astype(np.float64)
         rn = np.maximum(np.bincount(rl, minlength=n_reg), 1)
         ring_std = np.sqrt(
             np.maximum(
@@ -453,12 +478,16 @@ class BackgroundModel:
         )
         sign = 1.0 if polarity == "dark" else -1.0
         core &= (choice[labels] > 0) & (
-            sign * (pred - self.median) > np.maximum(SHIFT_MIN_GREY, 3 * ring_std[labels])
+            sign * (pred - med) > np.maximum(SHIFT_MIN_GREY, 3 * ring_std[labels])
         )
         out[core] = pred[core]
         gain = err[0] - err[choice, np.arange(n_reg)]
         gain_px = np.where(moved, (gain / np.maximum(size, 1))[labels], 0.0).astype(np.float32)
-        return out.astype(np.float32), gain_px, float(gain.sum())
+        full = self.median.copy()
+        full[box] = out
+        gain_full = np.zeros(self.median.shape, np.float32)
+        gain_full[box] = gain_px
+        return full, gain_full, float(gain.sum())
 
     def gain(self, frame: np.ndarray) -> float:
         """This frame's gain against the background (:func:`frame_gain`)."""
