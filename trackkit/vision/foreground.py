@@ -423,7 +423,7 @@ class BackgroundModel:
         swept = cv2.subtract(self.ordered[n - 2], self.ordered[1]) > 2 * width
         # the work is done in the bounding box of what moved, with a margin for the surroundings
         ys, xs = np.nonzero(moved | swept)
-        H, W = int(moved.shape[0]), int(moved.shape[1])
+        H, W = self.median.shape[0], self.median.shape[1]
         m = 16
         box = (
             slice(max(ys.min() - m, 0), min(ys.max() + m + 1, H)),
