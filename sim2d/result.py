@@ -8,12 +8,16 @@ none of them imports another in a circle.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
 from trackkit.config import Protocol, Robot
 from trackkit.trial import Trial
+
+if TYPE_CHECKING:
+    from trackkit.analysis.leap import SideMetrics
+    from trackkit.analysis.swim import TopMetrics
 
 TELEMETRY_FIELDS = (
     "t_ms", "ax", "ay", "az", "gx", "gy", "gz", "pwm_top", "pwm_bot", "pwm_rud",
@@ -33,8 +37,10 @@ class SimResult:
         submerged_frac, thrust_top_gf, thrust_bot_gf, duty_top_pct, duty_bot_pct``.
     telemetry : DataFrame
         The 14-field log (:data:`TELEMETRY_FIELDS`), raw counts.
-    metrics : dict
-        ``side_metrics`` of the track (with ``definitions``).
+    metrics : SideMetrics, TopMetrics or None
+        :func:`trackkit.analysis.leap.leap_metrics` of the track (a top-view run:
+        :func:`trackkit.analysis.swim.swim_metrics`; None when not computed); read
+        like a dict, its definitions are ``metrics.definitions``.
     events : dict
         First time (s) of each event (``surface_exit_s``, ...), ``phases``
         (``[[name, start_s], ...]``), ``phase_ends`` (``[[name, event, t_s], ...]``
@@ -46,7 +52,7 @@ class SimResult:
 
     track: Trial
     telemetry: pd.DataFrame
-    metrics: dict[str, Any]
+    metrics: SideMetrics | TopMetrics | None
     events: dict[str, Any]
     truth: dict[str, Any]
     protocol: Protocol
