@@ -1,28 +1,45 @@
-"""Benchmark: tracking a 1280×720 video against a plain decode-only loop over the same file.
+"""Benchmark: tracking 1280×720 mp4v video against a plain decode-only loop over the same file.
 
-Renders a synthetic side-view leap at 1280×720 (mp4v, every nuisance on) into a
-temporary folder, then alternates ``repeats`` runs of
+Clips (rendered once into ``--clips DIR``, reused when there; else a temporary folder):
 
-* decode only: ``cv2.VideoCapture.read()`` over every frame, nothing else;
-* ``trackkit.vision.track.track_video`` on the same file (decoding in its decoder
-  process, tracking in the caller's),
-* a fresh ``trackkit track`` process on the same file (what a CLI user pays:
-  interpreter start, imports, silhouette calibration, tracking, writing nothing),
+* ``clean_300``, ``clean_1800``: the bundled side-view leap (every render nuisance on:
+  tether, splash, meniscus, gradient, flicker, blur, noise), slowed to fill 300 and
+  1,800 frames at 240 fps (``render.render_side_video``);
+* ``hard_300``, ``hard_1800``: a hard scene of :mod:`trackkit.vision.scenes` (seed 11,
+  side view, pitch-up): a 2 mm tether running to the frame border at 70°, a flowing
+  textured bed with two dark/bright patches larger than the robot, noise, 30 grey
+  levels of contrast; 240 fps for 300 frames, 1000 fps for 1,800 (the scene's camera
+  re-centred in a 1280×720 frame).
 
-after one untimed warm-up of each, and prints the median frame rates and their
-ratios to decode-only (the issue's target is >= 0.8 for the fresh process, on 2
-cores). The default clip is 1200 frames (5 s at 240 fps, a typical high-speed
-take): tracking has a fixed start-up (decoder process, background median,
-silhouette calibration; plus interpreter start and imports for the fresh
-process) that a short clip does not amortise: ``--frames 300`` shows it.
+For each clip, ``repeats`` rounds run interleaved, after one untimed warm-up of each:
 
-Run: ``python benchmarks/bench_track.py [--frames N] [--repeats R]``.
+* **decode only**: ``cv2.VideoCapture`` ``grab()``/``retrieve()`` over every frame,
+  converted to grey (``cvtColor``), nothing else, in this process;
+* **in-process**: ``trackkit.vision.track.track_video`` on the same file (imports
+  already paid);
+* **fresh CLI**: ``python -m trackkit track CLIP --view side --px-per-mm S --json``
+  in a new process (what a CLI user pays: interpreter start, imports, decoder start-up,
+  tracking, the metrics document); its peak resident memory (``wait4``: the largest
+  of the process and its decoder child) and CPU seconds are recorded too.
+
+It prints per clip the median wall times, the frame rates, the ratios to decode-only
+(the issue's target: the fresh CLI process >= 0.8 on 300- and 1,800-frame clips and on
+hard scenes, on 2 cores), the CLI's CPU seconds (a check on a loaded machine: wall
+times of a shared machine vary with the other processes' load), its peak memory, and
+the in-process track's reference-point error against the clip's ground truth.
+
+Run: ``python benchmarks/bench_track.py [--clips DIR] [--only clean_300,hard_1800] [--repeats R]
+[--json FILE]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -33,86 +50,185 @@ import numpy as np
 import pandas as pd
 
 from trackkit.config import load_robot
-from trackkit.vision.render import Nuisances, render_side_video
+from trackkit.vision.render import Camera, Nuisances, render_side_video
+from trackkit.vision.scenes import random_scene, render_scene
 from trackkit.vision.track import TrackOptions, track_video
 
+ROOT = Path(__file__).resolve().parents[1]
+CLIPS = ("clean_300", "clean_1800", "hard_300", "hard_1800")
+SIZE = (1280, 720)
 
-def make_video(path: Path, frames: int) -> pd.DataFrame:
-    """A leap at 240 fps filling a 1280×720 frame: ``frames`` frames."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "datasets"))
+
+def make_clean(path: Path, frames: int) -> tuple[pd.DataFrame, float]:
+    """The bundled side-view leap at 240 fps filling a 1280×720 frame: ``frames`` frames; (truth, px/mm)."""
+    sys.path.insert(0, str(ROOT / "datasets"))
     import make_videos
 
     tr = make_videos.side_trajectory()
     tr["t_s"] = tr["t_s"] * frames / 149.0  # the same path, slowed to fill ``frames`` frames at 240 fps
-    return render_side_video(
-        tr, load_robot(), path, fps=240.0, px_per_mm=1.85, size=(1280, 720), nuisances=Nuisances(), seed=1
+    gt = render_side_video(
+        tr, load_robot(), path, fps=240.0, px_per_mm=1.85, size=SIZE, nuisances=Nuisances(), seed=1
     )
+    return gt, 1.85
 
 
-def decode_only(path: Path) -> tuple[int, float]:
+def hard_scene(frames: int):
+    """The hard scene (see the module notes), its camera re-centred in a 1280×720 frame."""
+    sc = random_scene(
+        11,
+        view="side",
+        n_frames=frames,
+        motion="pitch_up",
+        fps=240.0 if frames <= 300 else 1000.0,
+        px_per_mm=1.85,
+        clean=True,
+        tether_mm=2.0,
+        tether_dir_deg=70.0,
+        tether_length_mm=0.0,
+        background="flow",
+        texture_gl=10.0,
+        flow_px_frame=1.0,
+        patches=2,
+        codec="mp4v",
+        noise_gl=3.0,
+        contrast_gl=30.0,
+        max_size=SIZE,
+    )
+    cam = sc.camera
+    dx, dy = (SIZE[0] - cam.width) // 2, (SIZE[1] - cam.height) // 2
+    big = Camera(cam.px_per_mm, cam.ox + dx, cam.oy + dy, *SIZE)
+    truth = sc.truth.copy()
+    truth["x_px"] += dx
+    truth["y_px"] += dy
+    return dataclasses.replace(sc, camera=big, truth=truth, waterline_px=big.oy)
+
+
+def clip(folder: Path, name: str) -> tuple[Path, pd.DataFrame, float]:
+    """The clip ``name`` in ``folder`` (rendered if missing), its truth and its scale (px/mm)."""
+    kind, frames = name.split("_")
+    video = folder / f"{name}.mp4"
+    truth_csv = folder / f"{name}_bench_truth.csv"
+    if not (video.exists() and truth_csv.exists()):
+        t0 = time.perf_counter()
+        if kind == "clean":
+            gt, scale = make_clean(video, int(frames))
+        else:
+            sc = render_scene(hard_scene(int(frames)), video)
+            gt, scale = sc.truth, sc.px_per_mm
+        gt.assign(px_per_mm=scale).to_csv(truth_csv, index=False)
+        print(f"rendered {name}: {len(gt)} frames in {time.perf_counter() - t0:.1f} s", flush=True)
+    gt = pd.read_csv(truth_csv)
+    return video, gt, float(gt["px_per_mm"].iloc[0])
+
+
+def decode_only(path: Path) -> float:
+    """Seconds of a plain grab/retrieve loop converting every frame to grey."""
     start = time.perf_counter()
     cap = cv2.VideoCapture(str(path))
-    n = 0
-    while True:
-        ok, _ = cap.read()
+    while cap.grab():
+        ok, img = cap.retrieve()
         if not ok:
             break
-        n += 1
+        cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
     cap.release()
-    return n, time.perf_counter() - start
-
-
-def tracking(path: Path) -> tuple[int, float, object]:
-    start = time.perf_counter()
-    res = track_video(path, TrackOptions(view="side", px_per_mm=1.85), load_robot())
-    return len(res.trial.data), time.perf_counter() - start, res
-
-
-def cli_process(path: Path) -> float:
-    """Seconds of a fresh ``trackkit track`` process (the repository's ``cli.py``) on ``path``."""
-    import os
-    import subprocess
-
-    root = Path(__file__).resolve().parents[1]
-    env = {**os.environ, "PYTHONPATH": str(root)}
-    cmd = [sys.executable, str(root / "cli.py"), "track", str(path), "--view", "side", "--px-per-mm", "1.85"]
-    start = time.perf_counter()
-    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - start
+
+
+def in_process(path: Path, scale: float):
+    start = time.perf_counter()
+    res = track_video(path, TrackOptions(view="side", px_per_mm=scale), load_robot())
+    return time.perf_counter() - start, res
+
+
+def fresh_cli(path: Path, scale: float) -> tuple[float, float, float]:
+    """(wall s, CPU s, peak RSS MB) of a fresh ``python -m trackkit track ... --json`` process."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "trackkit", "track", str(path), "--view", "side"]
+    cmd += ["--px-per-mm", f"{scale:.6g}", "--json"]
+    start = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    _, status, ru = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)}: exit status {proc.returncode}")
+    return wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss / 1024.0
+
+
+def bench_clip(folder: Path, name: str, repeats: int) -> dict:
+    video, gt, scale = clip(folder, name)
+    n = int(cv2.VideoCapture(str(video)).get(cv2.CAP_PROP_FRAME_COUNT))
+    decode_only(video)
+    in_process(video, scale)
+    fresh_cli(video, scale)
+    dec, trk, cli, cpu, rss = [], [], [], [], []
+    res = None
+    for _ in range(repeats):
+        dec.append(decode_only(video))
+        dt, res = in_process(video, scale)
+        trk.append(dt)
+        w, c, m = fresh_cli(video, scale)
+        cli.append(w)
+        cpu.append(c)
+        rss.append(m)
+    d = res.trial.data
+    k = d["frame"].to_numpy(int)
+    gx, gy = gt["x_px"].to_numpy()[k], gt["y_px"].to_numpy()[k]
+    err = np.hypot(d["x_px"].to_numpy() - gx, d["y_px"].to_numpy() - gy)
+    ok = d["flag"].to_numpy() == "ok"
+    med = {key: statistics.median(v) for key, v in (("decode", dec), ("track", trk), ("cli", cli))}
+    return {
+        "clip": name,
+        "frames": n,
+        "decode_s": med["decode"],
+        "in_process_s": med["track"],
+        "cli_s": med["cli"],
+        "ratio_in_process": med["decode"] / med["track"],
+        "ratio_cli": med["decode"] / med["cli"],
+        "cli_cpu_s": statistics.median(cpu),
+        "cli_peak_rss_mb": max(rss),
+        "runs": {"decode_s": dec, "in_process_s": trk, "cli_s": cli},
+        "frames_ok": int(ok.sum()),
+        "median_err_px": float(np.nanmedian(err[ok])) if ok.any() else float("nan"),
+        "p95_err_px": float(np.nanpercentile(err[ok], 95)) if ok.any() else float("nan"),
+    }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=1200)
+    ap.add_argument("--clips", type=Path, default=None, help="Folder to keep the rendered clips in (reused).")
+    ap.add_argument("--only", default=",".join(CLIPS), help=f"Comma-separated subset of {', '.join(CLIPS)}.")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--json", type=Path, default=None, help="Also write the results to this JSON file.")
     args = ap.parse_args()
+    names = [s for s in args.only.split(",") if s]
+    bad = sorted(set(names) - set(CLIPS))
+    if bad:
+        raise SystemExit(f"--only: expected names among {', '.join(CLIPS)}, found {', '.join(bad)}")
     with tempfile.TemporaryDirectory() as tmp:
-        video = Path(tmp) / "bench_720p.mp4"
-        t0 = time.perf_counter()
-        gt = make_video(video, args.frames)
-        print(f"rendered {len(gt)} frames 1280x720 in {time.perf_counter() - t0:.1f} s")
-        dec, trk, cli = [], [], []
-        decode_only(video)
-        res = tracking(video)[2]
-        cli_process(video)
-        for _ in range(args.repeats):
-            n, dt = decode_only(video)
-            dec.append(n / dt)
-            m, dt, res = tracking(video)
-            trk.append(m / dt)
-            cli.append(n / cli_process(video))
-        err = np.hypot(res.trial.data["x_px"] - gt["x_px"], res.trial.data["y_px"] - gt["y_px"])
-        d_med, t_med = statistics.median(dec), statistics.median(trk)
-        print(f"decode only : median {d_med:7.1f} fps  (runs: {', '.join(f'{v:.0f}' for v in dec)})")
-        print(f"tracking    : median {t_med:7.1f} fps  (runs: {', '.join(f'{v:.0f}' for v in trk)})")
-        c_med = statistics.median(cli)
-        print(f"fresh CLI   : median {c_med:7.1f} fps  (runs: {', '.join(f'{v:.0f}' for v in cli)})")
-        print(f"ratio tracking / decode-only = {t_med / d_med:.2f}")
-        print(f"ratio fresh trackkit track process / decode-only = {c_med / d_med:.2f}  (target >= 0.80)")
-        print(
-            f"reference-point error on this video: median {np.nanmedian(err):.3f} px, "
-            f"95th percentile {np.nanpercentile(err, 95):.3f} px"
-        )
+        folder = args.clips or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        rows = []
+        for name in names:
+            r = bench_clip(folder, name, args.repeats)
+            rows.append(r)
+            f = r["frames"]
+            print(
+                f"{name:10s} {f:5d} frames: "
+                f"decode-only {r['decode_s']:6.2f} s ({f / r['decode_s']:5.0f} fps), "
+                f"in-process {r['in_process_s']:6.2f} s ({r['ratio_in_process']:.2f}x), "
+                f"fresh CLI {r['cli_s']:6.2f} s ({r['ratio_cli']:.2f}x; {r['cli_cpu_s']:.2f} CPU s, "
+                f"peak {r['cli_peak_rss_mb']:.0f} MB); "
+                f"ok {r['frames_ok']}/{f}, "
+                f"error median {r['median_err_px']:.2f} px, p95 {r['p95_err_px']:.2f} px",
+                flush=True,
+            )
+    print(
+        f"medians of {args.repeats} interleaved runs; "
+        "ratio = decode-only time / tracking time (target >= 0.80)"
+    )
+    if args.json is not None:
+        args.json.write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -7,8 +7,10 @@ means the same thing whatever made the trial:
   to ``window`` consecutive samples (default 9, odd) centred on each sample; the
   smoothed value and the derivative are those of the fitted polynomial at the
   sample. This is the Savitzky–Golay filter for uniformly spaced samples
-  (``scipy.signal.savgol_filter``, ``mode="interp"`` at the ends); for
-  non-uniform sample times the same local fit is made on the actual times.
+  (what ``scipy.signal.savgol_filter`` computes with ``mode="interp"`` at the
+  ends, to 1e-12; done here with numpy: importing ``scipy.signal`` costs a fresh
+  ``trackkit track`` process about 0.8 s, more than decoding a 300-frame clip);
+  for non-uniform sample times the same local fit is made on the actual times.
 * A polynomial of degree ``polyorder`` is reproduced exactly, so a parabola (free
   flight) has exact velocities with any window.
 * Samples with NaN positions are interpolated linearly before smoothing (the
@@ -23,11 +25,11 @@ means the same thing at 30 fps, 100 Hz or 240 fps; the leap's exit speed uses it
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.signal import savgol_filter
 
 from trackkit.errors import InputError
 from trackkit.trial import Trial, TrialMeta
@@ -152,8 +154,44 @@ def smooth_series(
         return np.gradient(y, t) if deriv == 1 else (y if deriv == 0 else np.gradient(np.gradient(y, t), t))
     if _uniform(t):
         dt = (t[-1] - t[0]) / (n - 1)
-        return savgol_filter(y, window, order, deriv=deriv, delta=dt, mode="interp")
+        return _savgol_uniform(y, window, order, deriv, dt)
     return _local_fit(t, y, window, order, deriv)
+
+
+def _savgol_uniform(y: np.ndarray, window: int, order: int, deriv: int, dt: float) -> np.ndarray:
+    """Savitzky–Golay on uniform samples: the least-squares polynomial of each centred window
+    (``scipy.signal.savgol_filter(y, window, order, deriv, delta=dt, mode="interp")``).
+
+    Interior samples: the ``deriv``-th derivative of the polynomial fitted to the centred window, as
+    one correlation; the first and last ``window // 2`` samples: that of the polynomial fitted to
+    the first (last) full window, at their offsets.
+
+    Examples
+    --------
+    >>> y = np.arange(7.0) ** 2
+    >>> [round(float(v), 9) for v in _savgol_uniform(y, 5, 2, 1, 0.5)]
+    [0.0, 4.0, 8.0, 12.0, 16.0, 20.0, 24.0]
+    """
+    n, half = len(y), window // 2
+    x = np.arange(-half, half + 1, dtype=float) / max(half, 1)  # offsets scaled to -1..1 (conditioning)
+    coef_of = np.linalg.pinv(np.vander(x, order + 1, increasing=True))  # window values -> coefficients
+    # the deriv-th derivative at offset x of sum_j a_j x^j, per coefficient j
+    js = np.arange(order + 1)
+    falling = np.array([math.perm(int(j), deriv) for j in js], dtype=float)
+    powers = np.clip(js - deriv, 0, None)
+    scale = 1.0 / (dt * max(half, 1)) ** deriv
+
+    def at(offsets: np.ndarray) -> np.ndarray:  # (len(offsets), order + 1)
+        return falling * offsets[:, None] ** powers
+
+    out = np.empty(n)
+    centre = (at(np.zeros(1)) @ coef_of)[0] * scale
+    out[half : n - half] = np.correlate(y, centre, mode="valid")
+    if half:
+        first, last = coef_of @ y[:window], coef_of @ y[n - window :]
+        out[:half] = at(x[:half]) @ first * scale
+        out[n - half :] = at(x[half + 1 :]) @ last * scale
+    return out
 
 
 def _local_fit(t: np.ndarray, y: np.ndarray, window: int, order: int, deriv: int) -> np.ndarray:
