@@ -88,12 +88,17 @@ def track(
     With one video, --out receives the files directly; with several, one subfolder per
     video plus metrics.csv and metrics.json for all of them.
     """
+    from trackkit.vision.sequence import is_image_sequence
+    from trackkit.vision.source import prefetch
+
+    first = Path(videos[0]) if videos else None
+    if first is not None and first.is_file() and not is_image_sequence(first):
+        prefetch(first, start=start, end=end)  # decoding starts now, while the tracker is imported
     from trackkit.analysis.kinematics import Smoother
     from trackkit.atomic import atomic_path, write_json
     from trackkit.config import load_robot
     from trackkit.report.tables import text_table
     from trackkit.report.track import metrics_document, metrics_row, write_outputs
-    from trackkit.vision.sequence import is_image_sequence
     from trackkit.vision.track import TrackOptions, parse_init, parse_roi, track_video
 
     options = TrackOptions(

@@ -15,6 +15,12 @@ thresholds follow the measured noise and contrast, so the range does not matter,
 and the path skips the costliest part of a plain ``read()``. The decoder runs one thread,
 so decoding and tracking each keep a core of a 2-core machine.
 
+Start-up: :func:`prefetch` opens a video and starts its decoder process at once, so
+a fresh ``trackkit track`` process decodes its first frames while it is still
+importing the tracker (pandas and the rest); the :class:`VideoSource` that later asks
+for the same frames takes that decoder over, and the probe of the file (first frame,
+luma check) is not repeated.
+
 Timing: the container's per-frame timestamps (``CAP_PROP_POS_MSEC``) when they
 are strictly increasing, else ``frame / fps`` with the container's fps; a given
 ``fps`` overrides both. Warnings (collected in :attr:`VideoSource.warnings`):
@@ -71,22 +77,9 @@ class VideoSource:
         if not os.access(self.path, os.R_OK):
             raise InputError(f"{self.path}: expected a readable video file, found no read permission")
         self.cv_path = opencv_path(self.path)
-        cap = cv2.VideoCapture(str(self.cv_path))
-        ok, first = cap.read() if cap.isOpened() else (False, None)
-        if not ok or first is None:
-            cap.release()
-            raise InputError(f"{self.path}: expected a video OpenCV can decode, found no readable frame")
-        if first.dtype != np.uint8 or first.ndim not in (2, 3):
-            cap.release()
-            raise InputError(
-                f"{self.path}: expected 8-bit grey or colour frames, found {first.dtype} frames of shape "
-                f"{first.shape} (convert the video to 8 bits)"
-            )
-        self.width, self.height = int(first.shape[1]), int(first.shape[0])
-        self.container_fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
-        self.container_frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
-        cap.release()
-        self.luma = _probe_luma(self.cv_path, first)
+        self.width, self.height, self.container_fps, self.container_frames, self.luma = _probe(
+            self.path, self.cv_path
+        )
         if fps is not None and not fps > 0:
             raise InputError(f"--fps: expected a positive frame rate, found {fps}")
         if fps is None and not self.container_fps > 0:
@@ -104,22 +97,16 @@ class VideoSource:
         """Yield ``(frame_index, grey uint8 image)`` for the selected frames, decoded in a child process.
 
         The decoder process writes grey frames into a shared-memory ring of
-        ``queue_size`` slots (default: 64 MB of grey frames, 8 to 64 slots) and runs
+        ``queue_size`` slots (default: 64 MB of grey frames, 8 to 64 slots; a decoder
+        started by :func:`prefetch` for the same frames is taken over instead) and runs
         ahead by at most that many frames; each yielded image is the caller's own
         copy. A process rather than a thread, so decoding and tracking do not take
         turns on the interpreter lock; a single-producer single-consumer ring with
         two counters, so no message is pickled per frame.
         """
-        if queue_size is None:
-            queue_size = int(min(64, max(8, (64 << 20) // max(self.width * self.height, 1))))
-        ring = _Ring(queue_size, (self.height, self.width))
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-        proc = ctx.Process(
-            target=_decode_into_ring,
-            args=(str(self.cv_path), self.luma, self.start, self.end, ring.name, queue_size, ring.shape),
-            daemon=True,
-        )
-        proc.start()
+        started = _PREFETCHED.pop(self._decoder_key(), None) if queue_size is None else None
+        slots = queue_size or _slots(self.width, self.height, 64 << 20, 64)
+        ring, proc = started or self._start_decoder(slots)
         stamps: list[float] = []
         n = 0
         dups: list[int] = []
@@ -151,6 +138,26 @@ class VideoSource:
         if self.container_frames and expected is not None and n != expected:
             self.warnings.append(f"read {n} frames, the container says {expected}")
 
+    def _decoder_key(self) -> tuple:
+        """What identifies this source's decoded frames: the file (and its version) and the range."""
+        try:
+            st = self.path.stat()
+        except OSError:
+            return (str(self.path), None)
+        return (str(self.path.resolve()), st.st_mtime_ns, st.st_size, self.start, self.end)
+
+    def _start_decoder(self, slots: int):
+        """A decoder process writing this source's selected frames into a new ring of ``slots`` frames."""
+        ring = _Ring(slots, (self.height, self.width))
+        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        proc = ctx.Process(
+            target=_decode_into_ring,
+            args=(str(self.cv_path), self.luma, self.start, self.end, ring.name, slots, ring.shape),
+            daemon=True,
+        )
+        proc.start()
+        return ring, proc
+
     def times_s(self, frame_idx: np.ndarray) -> tuple[np.ndarray, str]:
         """Times of the given frames from the first selected frame, s, and where they came from."""
         idx = np.asarray(frame_idx, dtype=float)
@@ -160,6 +167,80 @@ class VideoSource:
                 k = (idx - self.start).astype(int)
                 return ts[k] - ts[0], "container timestamps"
         return (idx - self.start) / self.fps, f"frame index / {self.fps:g} fps ({self.fps_from})"
+
+
+#: Bytes of grey frames a prefetched decoder may run ahead by (the tracker holds up to
+#: :data:`trackkit.vision.background.BUFFER_BYTES` of leading frames for its background anyway).
+PREFETCH_BYTES = 128 << 20
+
+_PREFETCHED: dict[tuple, tuple] = {}
+_PROBES: dict[tuple, tuple[int, int, float, int, bool]] = {}
+
+
+def prefetch(path: str | Path, *, start: int = 0, end: int | None = None) -> bool:
+    """Open ``path`` and start decoding its frames ``start..end`` now, for a :class:`VideoSource` made later.
+
+    The decoder runs ahead by up to :data:`PREFETCH_BYTES` of frames while the caller
+    goes on (imports, set-up); the first :meth:`VideoSource.frames` over the same file
+    and range takes it over. Anything that is not a readable video is left for that
+    source to report: this returns False and starts nothing. A decoder nobody took over
+    is stopped when the process exits.
+
+    Examples
+    --------
+    >>> prefetch("/nonexistent.mp4")
+    False
+    """
+    try:
+        src = VideoSource(path, fps=1.0, start=start, end=end)  # the frame rate plays no part in decoding
+        key = src._decoder_key()
+    except (InputError, OSError):
+        return False
+    if key not in _PREFETCHED:
+        if not _PREFETCHED:
+            atexit.register(_stop_prefetched)
+        _PREFETCHED[key] = src._start_decoder(_slots(src.width, src.height, PREFETCH_BYTES, 256))
+    return True
+
+
+def _stop_prefetched() -> None:
+    while _PREFETCHED:
+        ring, proc = _PREFETCHED.popitem()[1]
+        ring.stop()
+        proc.join(timeout=5.0)
+        if proc.is_alive():
+            proc.terminate()
+            proc.join()
+        ring.release(unlink=True)
+
+
+def _slots(width: int, height: int, nbytes: int, most: int) -> int:
+    """Ring slots for ``nbytes`` of grey frames (8 to ``most``)."""
+    return int(min(most, max(8, nbytes // max(width * height, 1))))
+
+
+def _probe(path: Path, cv_path: Path) -> tuple[int, int, float, int, bool]:
+    """Width, height, container fps and frame count, and whether the luma path applies (cached per file)."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key in _PROBES:
+        return _PROBES[key]
+    cap = cv2.VideoCapture(str(cv_path))
+    ok, first = cap.read() if cap.isOpened() else (False, None)
+    if not ok or first is None:
+        cap.release()
+        raise InputError(f"{path}: expected a video OpenCV can decode, found no readable frame")
+    if first.dtype != np.uint8 or first.ndim not in (2, 3):
+        cap.release()
+        raise InputError(
+            f"{path}: expected 8-bit grey or colour frames, found {first.dtype} frames of shape "
+            f"{first.shape} (convert the video to 8 bits)"
+        )
+    fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+    frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+    cap.release()
+    _PROBES[key] = (int(first.shape[1]), int(first.shape[0]), fps, frames, _probe_luma(cv_path, first))
+    return _PROBES[key]
 
 
 _LINKS: dict[str, Path] = {}
