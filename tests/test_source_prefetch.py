@@ -3,6 +3,7 @@ the same frames: the frames, their order and the timestamps are those of a sourc
 
 from __future__ import annotations
 
+import weakref
 from pathlib import Path
 
 import cv2
@@ -65,3 +66,21 @@ def test_prefetch_leaves_bad_input_to_the_source(tmp_path: Path) -> None:
     assert not prefetch(bad)
     assert not prefetch(tmp_path / "missing.mp4")
     assert not source._PREFETCHED
+
+
+def test_frames_kept_by_the_caller_are_never_overwritten(clip: Path) -> None:
+    ref_k, ref = _read(VideoSource(clip))
+    kept = {}
+    reused = 0
+    seen: list[weakref.ref] = []
+    for k, g in VideoSource(clip).frames():
+        if k % 5 == 0:
+            kept[k] = g  # held: its memory must stay this frame's
+        elif k % 7 == 0:
+            kept[k] = g[10:20, 5:50]  # a view holds its frame too
+        reused += any(w() is g for w in seen)  # an array handed out before, handed out again
+        seen.append(weakref.ref(g))
+    assert reused > 10  # the frames let go of are recycled
+    for k, g in kept.items():
+        want = ref[ref_k.index(k)]
+        assert np.array_equal(g, want if k % 5 == 0 else want[10:20, 5:50]), k

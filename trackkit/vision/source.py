@@ -35,6 +35,7 @@ import multiprocessing as mp
 import os
 import shutil
 import signal
+import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -318,6 +319,11 @@ def _probe_luma(path: Path, first_bgr: np.ndarray) -> bool:
     return float(np.percentile(diff, 99.9)) <= 3.0
 
 
+#: ``sys.getrefcount(recent[j])`` of an array only the ring's list of recent frames refers to
+#: (the list's reference and the call's argument).
+_UNREFERENCED = 2
+
+
 class _Ring:
     """Shared-memory ring of grey frames with a producer and a consumer counter.
 
@@ -360,7 +366,14 @@ class _Ring:
         self.ctl[2] = 1
 
     def consume(self, proc) -> Iterator[tuple[int, np.ndarray, bool, float]]:
-        """Yield ``(k, copy of the frame, dup, t_ms)`` until the producer finishes."""
+        """Yield ``(k, copy of the frame, dup, t_ms)`` until the producer finishes.
+
+        Each copy is the caller's own array. Its memory is reused for a later frame only
+        once nothing refers to it any more (the caller let go of it and of every view of
+        it): a frame released at once is copied into an array that is already mapped,
+        which on a large frame costs a third of copying into a new one.
+        """
+        recent: list[np.ndarray] = []  # the last few frames handed out, the newest last
         while True:
             while self.ctl[1] == self.ctl[0]:
                 if self.ctl[2] and self.ctl[1] == self.ctl[0]:
@@ -371,7 +384,15 @@ class _Ring:
                 time.sleep(self._POLL_S)
             i = self.ctl[1] % self.n
             k, dup, t_ms = self.meta[i]
-            gray = self.frames[i].copy()
+            gray = None
+            for j in range(len(recent) - 1):
+                if sys.getrefcount(recent[j]) <= _UNREFERENCED:
+                    gray = recent.pop(j)
+                    break
+            if gray is None:
+                gray = np.empty(self.shape, np.uint8)
+            np.copyto(gray, self.frames[i])
+            recent = [*recent[-3:], gray]
             self.ctl[1] += 1
             yield int(k), gray, bool(dup), float(t_ms)
 
