@@ -31,6 +31,7 @@ offset between this centroid and the body reference point
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -51,8 +52,9 @@ def _square(d: int) -> np.ndarray:
     return np.ones((d, d), np.uint8)
 
 
+@functools.lru_cache(maxsize=64)
 def disc(d: int) -> np.ndarray:
-    """Elliptic structuring element of diameter ``d`` px."""
+    """Elliptic structuring element of diameter ``d`` px (shared: do not modify it)."""
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (d, d))
 
 
@@ -206,14 +208,16 @@ def measure(
     inside = core > 0
     if not inside.any():
         inside = C > 0
-    level = np.full((h, w), _grey_median(img_u8[inside][::3]), np.float32)
+    # the target's level: one value, or one per part above and below the split row (a column)
+    level: np.ndarray | np.float32 = np.float32(_grey_median(img_u8[inside][::3]))
     if split_row is not None and y0 < split_row < y0 + h:
-        rows = np.arange(h)[:, None] + y0
-        upper = rows < split_row
-        for part in (upper, ~upper):
-            sel = inside & part
-            if sel.sum() >= 10:
-                level = np.where(part, _grey_median(img_u8[sel][::3]), level)
+        r = int(math.ceil(split_row - y0))  # rows 0..r-1 lie above the split row
+        column = np.full((h, 1), level, np.float32)
+        for rows in (slice(0, r), slice(r, h)):
+            sel = inside[rows]
+            if np.count_nonzero(sel) >= 10:
+                column[rows] = _grey_median(img_u8[rows][sel][::3])
+        level = column
     if polarity == "either":  # the full contrast of the target's own level against each pixel's background
         full = np.abs(cand.gain * Br - level)
     else:
@@ -225,7 +229,8 @@ def measure(
     r_in = max(1, band_px - 1)
     kernel = _K3 if r_in == 1 else _square(2 * r_in + 1)
     interior = cv2.erode(half, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    F = np.clip(cv2.divide(D, full), 0.0, 1.0)
+    F = cv2.divide(D, full)
+    np.clip(F, 0.0, 1.0, out=F)
     F *= grown
     np.maximum(F, interior, out=F)
     m = cv2.moments(F)
