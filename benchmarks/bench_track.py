@@ -24,8 +24,9 @@ For each clip, ``repeats`` rounds run interleaved, after one untimed warm-up of 
 
 It prints per clip the median wall times, the frame rates, the ratios to decode-only
 (the issue's target: the fresh CLI process >= 0.8 on 300- and 1,800-frame clips and on
-hard scenes, on 2 cores), the CLI's CPU seconds (a check on a loaded machine: wall
-times of a shared machine vary with the other processes' load), its peak memory, and
+hard scenes, on 2 cores), the CPU seconds of the CLI (with its decoder) and of
+decode-only (a check on a loaded machine, where wall times follow the other
+processes' load), the CLI's peak memory, and
 the in-process track's reference-point error against the clip's ground truth.
 
 Run: ``python benchmarks/bench_track.py [--clips DIR] [--only clean_300,hard_1800] [--repeats R]
@@ -121,9 +122,9 @@ def clip(folder: Path, name: str) -> tuple[Path, pd.DataFrame, float]:
     return video, gt, float(gt["px_per_mm"].iloc[0])
 
 
-def decode_only(path: Path) -> float:
-    """Seconds of a plain grab/retrieve loop converting every frame to grey."""
-    start = time.perf_counter()
+def decode_only(path: Path) -> tuple[float, float]:
+    """(wall s, CPU s) of a plain grab/retrieve loop converting every frame to grey."""
+    start, cpu = time.perf_counter(), time.process_time()
     cap = cv2.VideoCapture(str(path))
     while cap.grab():
         ok, img = cap.retrieve()
@@ -131,7 +132,7 @@ def decode_only(path: Path) -> float:
             break
         cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
     cap.release()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def in_process(path: Path, scale: float):
@@ -161,10 +162,12 @@ def bench_clip(folder: Path, name: str, repeats: int) -> dict:
     decode_only(video)
     in_process(video, scale)
     fresh_cli(video, scale)
-    dec, trk, cli, cpu, rss = [], [], [], [], []
+    dec, dec_cpu, trk, cli, cpu, rss = [], [], [], [], [], []
     res = None
     for _ in range(repeats):
-        dec.append(decode_only(video))
+        w, c = decode_only(video)
+        dec.append(w)
+        dec_cpu.append(c)
         dt, res = in_process(video, scale)
         trk.append(dt)
         w, c, m = fresh_cli(video, scale)
@@ -185,6 +188,7 @@ def bench_clip(folder: Path, name: str, repeats: int) -> dict:
         "cli_s": med["cli"],
         "ratio_in_process": med["decode"] / med["track"],
         "ratio_cli": med["decode"] / med["cli"],
+        "decode_cpu_s": statistics.median(dec_cpu),
         "cli_cpu_s": statistics.median(cpu),
         "cli_peak_rss_mb": max(rss),
         "runs": {"decode_s": dec, "in_process_s": trk, "cli_s": cli},
@@ -209,6 +213,7 @@ def main() -> None:
         folder = args.clips or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         rows = []
+        print(f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start", flush=True)
         for name in names:
             r = bench_clip(folder, name, args.repeats)
             rows.append(r)
@@ -217,14 +222,15 @@ def main() -> None:
                 f"{name:10s} {f:5d} frames: "
                 f"decode-only {r['decode_s']:6.2f} s ({f / r['decode_s']:5.0f} fps), "
                 f"in-process {r['in_process_s']:6.2f} s ({r['ratio_in_process']:.2f}x), "
-                f"fresh CLI {r['cli_s']:6.2f} s ({r['ratio_cli']:.2f}x; {r['cli_cpu_s']:.2f} CPU s, "
+                f"fresh CLI {r['cli_s']:6.2f} s ({r['ratio_cli']:.2f}x; "
+                f"CPU s: {r['cli_cpu_s']:.2f} vs decode-only {r['decode_cpu_s']:.2f}, "
                 f"peak {r['cli_peak_rss_mb']:.0f} MB); "
                 f"ok {r['frames_ok']}/{f}, "
                 f"error median {r['median_err_px']:.2f} px, p95 {r['p95_err_px']:.2f} px",
                 flush=True,
             )
     print(
-        f"medians of {args.repeats} interleaved runs; "
+        f"load average {os.getloadavg()[0]:.1f} at the end; medians of {args.repeats} interleaved runs; "
         "ratio = decode-only time / tracking time (target >= 0.80)"
     )
     if args.json is not None:

@@ -171,7 +171,8 @@ def candidates(
 ) -> Candidates:
     """Threshold, close, open and label a window."""
     D, gain, noise = contrast_image(img, B, window, polarity, noise)
-    M = cv2.compare(cv2.GaussianBlur(D, BLUR_KSIZE, BLUR_PX), threshold, cv2.CMP_GT)  # uint8 0/255
+    # uint8 0/255; OpenCV takes a scalar threshold, which its type stubs do not list
+    M = cv2.compare(cv2.GaussianBlur(D, BLUR_KSIZE, BLUR_PX), threshold, cv2.CMP_GT)  # type: ignore[call-overload]
     M = cv2.morphologyEx(M, cv2.MORPH_CLOSE, _K3)
     if open_px >= 2:
         M = cv2.morphologyEx(M, cv2.MORPH_OPEN, disc(open_px))
@@ -231,7 +232,7 @@ def measure(
     interior = cv2.erode(half, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     F = cv2.divide(D, full)
     np.clip(F, 0.0, 1.0, out=F)
-    F *= grown
+    np.multiply(F, grown, out=F)
     np.maximum(F, interior, out=F)
     m = cv2.moments(F)
     m00 = m["m00"]

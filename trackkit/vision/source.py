@@ -150,7 +150,7 @@ class VideoSource:
     def _start_decoder(self, slots: int):
         """A decoder process writing this source's selected frames into a new ring of ``slots`` frames."""
         ring = _Ring(slots, (self.height, self.width))
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context("spawn")
         proc = ctx.Process(
             target=_decode_into_ring,
             args=(str(self.cv_path), self.luma, self.start, self.end, ring.name, slots, ring.shape),
