@@ -56,7 +56,11 @@ from typing import Any
 
 import numpy as np
 
+from trackkit.analysis.kinematics import kinematics
+from trackkit.analysis.leap import KEYS as LEAP_KEYS
+from trackkit.analysis.leap import side_metrics
 from trackkit.analysis.step import step_metrics
+from trackkit.analysis.swim import top_metrics
 from trackkit.analysis.taps import detect_taps, tap_metrics
 from trackkit.config import load_protocol, load_robot
 from trackkit.errors import InputError
@@ -631,8 +635,6 @@ def _speed_series(side: Side):
     if "speed_m_s" in tr.data.columns:
         return tr.t_s, tr.column("speed_m_s"), "speed_m_s"
     if "x_mm" in tr.data.columns and ("z_mm" in tr.data.columns or "y_mm" in tr.data.columns):
-        from trackkit.analysis.kinematics import kinematics
-
         kin = kinematics(tr)
         return tr.t_s, kin["speed_m_s"].to_numpy(dtype=float), "speed_m_s (kinematics smoother)"
     return None, None, None
@@ -790,17 +792,11 @@ def side_metric_values(
         if event == "sine":
             pass  # sine tracking (on the pivot, or swimming): the leap metrics mean nothing there
         elif {"x_mm", "z_mm", "pitch_deg"} <= set(cols):
-            from trackkit.analysis.leap import side_metrics
-
             values.update(side_metrics(tr, body_length_mm=bl, waterline_z_mm=0.0))
         elif {"x_mm", "y_mm", "heading_deg"} <= set(cols):
-            from trackkit.analysis.swim import top_metrics
-
             values.update(top_metrics(tr, body_length_mm=bl))
     skip = set()
     if event == "sine":
-        from trackkit.analysis.leap import KEYS as LEAP_KEYS
-
         skip = set(LEAP_KEYS)
     for key, value in side.metrics.items():
         if key not in skip:
