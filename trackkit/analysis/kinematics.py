@@ -8,8 +8,9 @@ means the same thing whatever made the trial:
   smoothed value and the derivative are those of the fitted polynomial at the
   sample. This is the Savitzky–Golay filter for uniformly spaced samples
   (what ``scipy.signal.savgol_filter`` computes with ``mode="interp"`` at the
-  ends, to 1e-12; done here with numpy: importing ``scipy.signal`` costs a fresh
-  ``trackkit track`` process about 0.8 s, more than decoding a 300-frame clip);
+  ends, to 1e-9, 2e-14 for the default 9-sample cubic; done here with numpy:
+  importing ``scipy.signal`` costs a fresh ``trackkit track`` process about
+  0.8 s, more than decoding a 300-frame clip);
   for non-uniform sample times the same local fit is made on the actual times.
 * A polynomial of degree ``polyorder`` is reproduced exactly, so a parabola (free
   flight) has exact velocities with any window.
@@ -31,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
 from trackkit.trial import Trial, TrialMeta
 
 DEFAULT_WINDOW = 9
@@ -60,10 +61,14 @@ class Smoother:
 
     def __post_init__(self) -> None:
         if self.window < 3 or self.window % 2 == 0:
-            raise InputError(f"smoother: expected an odd window >= 3 samples, found {self.window}")
+            raise FieldError(
+                "Smoother", "window", f"expected an odd window >= 3 samples, found {self.window}"
+            )
         if not 1 <= self.polyorder < self.window:
-            raise InputError(
-                f"smoother: expected 1 <= polyorder < window ({self.window}), found {self.polyorder}"
+            raise FieldError(
+                "Smoother",
+                "polyorder",
+                f"expected 1 <= polyorder < window ({self.window}), found {self.polyorder}",
             )
 
     @classmethod
