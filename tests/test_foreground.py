@@ -146,10 +146,13 @@ def test_slow_leap_tracked_end_to_end(tmp_path, polarity):
     )  # fmt: skip
     assert scene.travel_bl < 1.5 and scene.fps > 800
     scene = render_scene(scene, tmp_path, robot)
-    opts = TrackOptions(view="side", px_per_mm=scene.px_per_mm, waterline=scene.waterline_px, fps=scene.fps)
+    opts = TrackOptions(
+        view="side", px_per_mm=scene.px_per_mm, waterline=scene.waterline_px, fps=scene.fps,
+        background="resolved",
+    )  # fmt: skip
     result = track_video(scene.path, opts, robot)
     d, gt = result.trial.data, scene.truth
     err = np.hypot(d["x_px"] - gt["x_px"], d["y_px"] - gt["y_px"]).to_numpy()
-    assert result.info["polarity"] == polarity
+    assert result.info.polarity == polarity
     assert (d["flag"] == "ok").mean() >= 0.9
     assert np.nanmedian(err) <= 0.5

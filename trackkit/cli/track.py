@@ -66,6 +66,14 @@ def track(
     polarity: Annotated[
         str, typer.Option("--polarity", help="dark, bright, either (per pixel) or auto (per clip).")
     ] = "auto",
+    background: Annotated[
+        str,
+        typer.Option(
+            "--background",
+            help="median (rank statistic of frames over the whole video, default) or resolved "
+            "(slow targets' ghosts removed; experimental, see docs/foreground.md).",
+        ),
+    ] = "median",
     roi: Annotated[str | None, typer.Option("--roi", help="Search window X0,Y0,X1,Y1 (px).")] = None,
     init: Annotated[
         str | None,
@@ -108,6 +116,7 @@ def track(
         calib=calib,
         waterline=_waterline(waterline, waterline_px),
         polarity=polarity,
+        background=background,
         roi=parse_roi(roi),
         init=parse_init(init),
         fps=fps,

@@ -65,7 +65,7 @@ from trackkit.analysis.swim import top_metrics
 from trackkit.config import Robot
 from trackkit.errors import InputError
 from trackkit.trial import Trial, make_trial
-from trackkit.vision.background import buffer_frames, detect_waterline
+from trackkit.vision.background import buffer_frames, detect_waterline, median_background
 from trackkit.vision.calibrate import read_calibration
 from trackkit.vision.foreground import (
     BackgroundModel,
@@ -105,6 +105,12 @@ VIEWS = ("side", "top")
 SCAN_EVERY = 10
 TARGETS = ("robot", "blob")
 POLARITIES = ("dark", "bright", "either", "auto")
+#: Background models: "median" (the per-pixel rank statistic of frames spread over the video,
+#: the default) or "resolved" (:class:`~trackkit.vision.foreground.BackgroundModel` with a
+#: slow target's ghost removed region by region: many more frames tracked on slow targets, but
+#: on 2 of 60 scorecard scenes it let a ghost of the other polarity pass the self-check as
+#: ``ok``, so it is opt-in until that is fixed; see docs/foreground.md).
+BACKGROUNDS = ("median", "resolved")
 #: Attachments thinner than this fraction of the body's width in the view are cut off (opening).
 #: The side outline is 50 mm tall, the top one 15 mm wide: 7 mm and 3 mm, at or above the
 #: thickest tether (3 mm); larger discs eat the hull's tapered ends and cost accuracy (on the
@@ -132,6 +138,7 @@ class TrackOptions:
     smoother: Smoother = field(default_factory=Smoother)
     open_px: int | None = None  # None: OPEN_FRACTION of the body's width when scaled, else 3 px
     init: tuple[float, float, int | None] | None = None  # --init X,Y[@FRAME]: the target is there
+    background: str = "median"  # BACKGROUNDS
 
     def __post_init__(self) -> None:
         """Reject impossible option values with one-line errors (options are checked once, when made)."""
@@ -139,6 +146,8 @@ class TrackOptions:
             raise InputError(f"view: expected one of {list(VIEWS)}, found {self.view!r}")
         if self.target not in TARGETS:
             raise InputError(f"target: expected one of {list(TARGETS)}, found {self.target!r}")
+        if self.background not in BACKGROUNDS:
+            raise InputError(f"background: expected one of {list(BACKGROUNDS)}, found {self.background!r}")
         if self.polarity not in POLARITIES:
             raise InputError(f"polarity: expected one of {list(POLARITIES)}, found {self.polarity!r}")
         if self.px_per_mm is not None and not self.px_per_mm > 0:
@@ -930,8 +939,16 @@ class Tracker:
         # buffered frames are the whole video); robot: a slow target's ghost removed region by
         # region; blob: the median (arbitrary scenes hold other jittering things of the target's
         # polarity, the ball toss's hand-held stick)
-        bg = _background_model(path, opt.fps, buf, whole=whole)
-        B = bg.resolved()[0] if opt.target == "robot" else bg.median
+        if opt.background == "resolved":
+            bg = _background_model(path, opt.fps, buf, whole=whole)
+            B = bg.resolved()[0] if opt.target == "robot" else bg.median
+            side_background: Callable[[str], np.ndarray] = lambda pol: bg.resolved(pol)[0]  # noqa: E731
+        else:  # the rank statistic of frames spread over the whole video (the buffer when it is all of it)
+            sample = [g for _, g in buf] if whole or (opt.start == 0 and opt.end is None) else None
+            if sample is None:
+                sample = sample_frames(path, fps=opt.fps, known=dict(buf)) or [g for _, g in buf]
+            B = median_background(sample)
+            side_background = lambda pol: median_background(sample, polarity=pol)  # noqa: E731
         wl_rejected = False
         wl: float | None
         if opt.waterline == "none" or opt.view == "top":
@@ -949,10 +966,10 @@ class Tracker:
             wl_from = "--waterline-px"
         polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
         if opt.target == "robot" and polarity != "either":  # on the target's own side: a slow robot leaves it
-            B = bg.resolved(polarity)[0]  # (either: the per-region choice of both sides, above)
+            B = side_background(polarity)
         frames = FrameModel(B, roi, wl, wl_from, wl_rejected, polarity)
         if opt.polarity == "auto" and self.model is not None:
-            frames = self.polarity_by_fit(frames, lambda pol: bg.resolved(pol)[0], [g for _, g in buf])
+            frames = self.polarity_by_fit(frames, side_background, [g for _, g in buf])
         return frames
 
     def polarity_by_fit(
