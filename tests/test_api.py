@@ -25,15 +25,18 @@ def _run(code: str, tmp_path: Path) -> subprocess.CompletedProcess:
     )
 
 
-def test_import_trackkit_is_light_and_loads_the_api_on_first_use(tmp_path):
+def test_import_trackkit_is_light_and_each_entry_point_loads_its_own_subsystem(tmp_path):
     done = _run(
         "import sys, trackkit as tk; heavy = ('trackkit.api', 'numpy', 'pandas', 'cv2', 'scipy');"
         "print([m for m in heavy if m in sys.modules]); tk.load_protocol;"
-        "print('trackkit.api' in sys.modules)",
+        "print('trackkit.api' in sys.modules);"
+        "tk.load_protocol('leap'); tk.load_robot(); tk.read_trial('measured_leap');"
+        "print([m for m in ('cv2', 'trackkit.vision.track', 'pymunk') if m in sys.modules]);"
+        "print(tk.TrackResult.__module__, 'cv2' in sys.modules)",
         tmp_path,
     )
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split("\n")[:2] == ["[]", "True"]
+    assert done.stdout.split("\n")[:4] == ["[]", "True", "[]", "trackkit.vision.track True"]
 
 
 def test_the_issues_one_liner(tmp_path):
@@ -117,6 +120,8 @@ def test_track_gives_trial_metrics_and_quality_of_the_bundled_video():
     assert result.metrics["leap_height_bl"] == pytest.approx(truth["leap_height_bl"], abs=0.05)
     with pytest.raises(InputError, match="TrackOptions fields"):
         tk.track("side_leap", no_such_option=1)
+    same = tk.compare(result, result)  # a TrackResult is a side of a comparison
+    assert same.to_dict()["metrics"]["leap_height_bl"]["a"] == pytest.approx(result.metrics["leap_height_bl"])
 
 
 def test_dyno_and_bseries_adapters_match_the_library():

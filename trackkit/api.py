@@ -12,7 +12,8 @@ name, a path or a loaded object:
 
 ``robot`` is always an optional keyword. Each call runs with third-party noise
 silenced (:func:`trackkit.quiet.quiet`); the caller's warning filters are
-restored afterwards.
+restored afterwards. Each entry point imports its own subsystem on first use, so
+``tk.load_protocol`` does not load the video tracker (OpenCV) or the simulator.
 
 Examples
 --------
@@ -26,6 +27,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -40,7 +42,6 @@ from trackkit.quiet import quiet
 from trackkit.results import with_definitions
 from trackkit.trial import Trial
 from trackkit.trial import read_trial as _read_trial
-from trackkit.vision.track import TrackResult
 
 if TYPE_CHECKING:
     from trackkit.analysis.leap import SideMetrics
@@ -48,6 +49,7 @@ if TYPE_CHECKING:
     from trackkit.analysis.step import StepMetrics
     from trackkit.analysis.swim import TopMetrics
     from trackkit.analysis.taps import TapMetrics
+    from trackkit.vision.track import TrackResult  # the video stack (cv2) loads on first use
 
 #: Bundled sample folders (below ``datasets/``) and the suffixes their names may omit.
 SAMPLES = {
@@ -120,10 +122,11 @@ def load_protocol(
                 f"{sorted(overrides)}, found a loaded Protocol"
             )
         return protocol.with_case(case) if case else protocol
-    from sim2d.sweep import case_overrides
+    keys = dict(overrides or {})
+    if case:  # a case is a set of overrides, as the simulator's sweeps apply them
+        from sim2d.sweep import case_overrides
 
-    keys = case_overrides(_load_protocol(protocol), case) if case else {}
-    keys.update(overrides or {})
+        keys = {**case_overrides(_load_protocol(protocol), case), **keys}
     return _load_protocol(protocol, overrides=keys or None)
 
 
@@ -346,7 +349,8 @@ def _side(item: Any, robot: Robot) -> Any:
 
     if isinstance(item, SimResult):
         return load_side([item.track, item.telemetry], robot=robot, sync=False)
-    if isinstance(item, TrackResult):
+    video = sys.modules.get("trackkit.vision.track")  # a TrackResult exists only once it is loaded
+    if video is not None and isinstance(item, video.TrackResult):
         return load_side(item.trial, robot=robot)
     if isinstance(item, (Trial, Side, list)):
         return load_side(item, robot=robot)
@@ -438,6 +442,15 @@ def track(
         raise InputError(f"track: expected TrackOptions fields, found {exc}") from None
     with quiet():
         return track_video(path, opts, load_robot(robot))
+
+
+def __getattr__(name: str) -> Any:
+    """``TrackResult`` imports the video tracker on first use (PEP 562), like :func:`track`."""
+    if name == "TrackResult":
+        from trackkit.vision.track import TrackResult
+
+        return TrackResult
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = [name for name in _package.__all__ if name != "__version__"]  # the list lives once, there
