@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -77,7 +79,7 @@ def load_protocol_text(text):
 def test_nonlinear_model_recovers_parameters():
     measured = _measured(leap_model, thrust_scale=1.15, drag_scale=0.9)
     res = fit_trials([measured], ["thrust_scale", "drag_scale"], simulate=leap_model)
-    assert res.values == pytest.approx([1.15, 0.9], rel=1e-3)
+    assert res.fitted_values == pytest.approx([1.15, 0.9], rel=1e-3)
     assert res.residual_after["rms"] < 1e-3 * res.residual_before["rms"]
     assert res.alignments[0]["event"] == "surface_up_crossing"
     assert res.alignments[0]["offset_s"] == pytest.approx(-3.7, abs=1e-6)
@@ -99,7 +101,7 @@ def test_linear_model_ci_matches_ordinary_least_squares():
     dof = len(resid) - 2 - 1  # two parameters and the x origin
     s2 = np.sum(resid**2) / dof
     se = np.sqrt(np.diag(s2 * np.linalg.inv(X.T @ X)))
-    assert res.values == pytest.approx(beta, rel=1e-6)
+    assert res.fitted_values == pytest.approx(beta, rel=1e-6)
     assert res.stderr_iid == pytest.approx(se, rel=1e-3)
     assert 0.8 < res.variance_factor < 1.25  # white residuals: the AR(1) correction is about 1
     assert res.stderr == pytest.approx(se * np.sqrt(res.variance_factor), rel=1e-3)
@@ -109,7 +111,7 @@ def test_linear_model_ci_matches_ordinary_least_squares():
     iid = res.to_dict()["params"]
     assert [iid[n]["ci_low_iid"] for n in res.names] == pytest.approx(beta - q * se, rel=1e-4)
     assert [iid[n]["ci_high_iid"] for n in res.names] == pytest.approx(beta + q * se, rel=1e-4)
-    assert np.all(np.abs(res.values - [1.2, 0.8]) < 4 * res.stderr)  # the truth is plausibly inside
+    assert np.all(np.abs(res.fitted_values - [1.2, 0.8]) < 4 * res.stderr)  # the truth is plausibly inside
     assert res.residual_after["channels"]["z_mm"] == pytest.approx(sigma, rel=0.15)
 
 
@@ -117,10 +119,13 @@ def test_write_fit_config_loads_with_fitted_values(tmp_path):
     measured = _measured(leap_model, thrust_scale=1.1, drag_scale=1.05)
     write_trial(measured, tmp_path / "m.csv")
     res = fit_trials([tmp_path / "m.csv"], ["thrust_scale", "drag_scale"], simulate=leap_model)
-    json_path, robot_path = write_fit(res, tmp_path / "fit")
+    written, (json_path, robot_path) = write_fit(res, tmp_path / "fit")
+    assert res.robot_path is None and written.robot_path == robot_path  # frozen: a new result
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.robot_path = robot_path
     robot = load_robot(robot_path)
-    assert robot.hydro.thrust_scale == pytest.approx(res.values[0])
-    assert robot.hydro.drag_scale == pytest.approx(res.values[1])
+    assert robot.hydro.thrust_scale == pytest.approx(res.fitted_values[0])
+    assert robot.hydro.drag_scale == pytest.approx(res.fitted_values[1])
     assert robot.body == load_robot().body and robot.controller == load_robot().controller
     import json
 
@@ -131,6 +136,7 @@ def test_write_fit_config_loads_with_fitted_values(tmp_path):
     assert "variance_factor" in data["residual_correlation"]
     assert data["residual_before"]["rms"] > data["residual_after"]["rms"]
     assert data["robot_config"] == str(robot_path)
+    assert data == json.loads(json.dumps(written.to_dict())) and written["params"] == data["params"]
 
 
 def test_toml_roundtrip_of_the_bundled_robot(tmp_path):
@@ -216,7 +222,7 @@ def test_fit_recovers_perturbed_simulator_parameters():
     data["x_mm"] += 250.0  # and its origin
     measured = make_trial(data, view="side", source="video", protocol="water_exit", extra={"case": "rudder"})
     res = fit_trials([measured], list(truth), seed=0, start="robot")  # gradient steps from the defaults only
-    for name, value, err in zip(res.names, res.values, res.stderr, strict=True):
+    for name, value, err in zip(res.names, res.fitted_values, res.stderr, strict=True):
         assert value == pytest.approx(truth[name], rel=0.05), (name, value)
         # and the stricter reading: the perturbation from the default (1.0) itself, within 5 % or, where
         # the fit itself reports a larger uncertainty (added mass: stderr ~0.007 with the tether and
@@ -258,7 +264,7 @@ def test_telemetry_only_trial_is_fitted_on_the_estimate_like_for_like():
     log = pivot_model(None, load_robot(overrides={"hydro.thrust_scale": 0.8}), 0).telemetry
     res = fit_trials([log], ["thrust_scale"], simulate=pivot_model, start="robot")
     assert res.alignments[0]["event"] == "sine"
-    assert res.values[0] == pytest.approx(0.8, rel=1e-4)
+    assert res.fitted_values[0] == pytest.approx(0.8, rel=1e-4)
     assert res.residual_after["rms"] < 1e-3
 
 
@@ -266,7 +272,7 @@ def test_two_trials_are_fitted_jointly():
     a = _measured(leap_model, seed=0, thrust_scale=1.1, drag_scale=0.95)
     b = _measured(leap_model, seed=2, thrust_scale=1.1, drag_scale=0.95)  # another clock offset
     res = fit_trials([a, b], ["thrust_scale", "drag_scale"], simulate=leap_model)
-    assert res.values == pytest.approx([1.1, 0.95], rel=1e-3)
+    assert res.fitted_values == pytest.approx([1.1, 0.95], rel=1e-3)
     assert len(res.alignments) == 2 and res.to_dict()["trials"] == [a.origin, b.origin]
 
 
@@ -324,7 +330,7 @@ def test_a_simulated_trial_is_refitted_with_its_own_seed(tmp_path):
     )
     sim2d.write_outputs(run, tmp_path / "run")
     res = fit_trials([tmp_path / "run"], ["thrust_scale"], start="robot")
-    assert res.values[0] == pytest.approx(0.93, rel=1e-3)
+    assert res.fitted_values[0] == pytest.approx(0.93, rel=1e-3)
     assert res.residual_after["rms"] < 0.05
 
 
@@ -342,4 +348,4 @@ def test_runs_that_lose_the_event_are_penalised_not_fatal():
     measured = _measured(sinking_model, thrust_scale=1.05, drag_scale=1.0)
     res = fit_trials([measured], ["thrust_scale", "drag_scale"], simulate=sinking_model)
     assert "could not be aligned" in res.message
-    assert res.values == pytest.approx([1.05, 1.0], rel=1e-3)
+    assert res.fitted_values == pytest.approx([1.05, 1.0], rel=1e-3)

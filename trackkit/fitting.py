@@ -46,8 +46,8 @@ import itertools
 import json
 import math
 import re
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +58,7 @@ from trackkit.atomic import write_json, write_text
 from trackkit.config import DEFAULT_ROBOT, load_protocol, load_robot
 from trackkit.errors import InputError
 from trackkit.io.telemetry import telemetry_trial
+from trackkit.results import Result
 from trackkit.schema import read_toml, set_dotted
 
 DEFAULT_PARAMS = ("added_mass_scale", "thrust_scale", "drag_scale")
@@ -187,20 +188,25 @@ def _setup_target(side: Side, protocol: Any, sim: Side, window_s: tuple[float, f
 
 
 # ----------------------------------------------------------------------------- result
-@dataclass
-class FitResult:
+@dataclass(frozen=True, eq=False)
+class FitResult(Result):
     """Fitted parameters; :meth:`to_dict` gives the JSON written by ``trackkit fit``.
 
+    Per parameter (in ``names`` order): ``param_keys`` (the dotted robot keys), the
+    ``initial`` and ``fitted_values``, their ``stderr`` and CI bounds.
     ``sims_before``/``sims_after`` are the simulations at the start and fitted
     values (one per trial, for overlay figures); ``robot_data`` the fitted robot
-    config as parsed TOML.
+    config as parsed TOML; ``robot_path`` the file it was written to
+    (:func:`write_fit` returns the written result; None before). The JSON is
+    derived from the arrays (a table per parameter), so it is read like that
+    JSON (``result["params"]``), not like the fields; results compare by JSON.
     """
 
     trials: list[Side]
     names: list[str]
-    keys: list[str]
+    param_keys: list[str]
     initial: np.ndarray
-    values: np.ndarray
+    fitted_values: np.ndarray
     stderr: np.ndarray
     ci_low: np.ndarray
     ci_high: np.ndarray
@@ -220,7 +226,7 @@ class FitResult:
     alignments: list[dict[str, Any]]
     robot_path: Path | None = None
 
-    def to_dict(self) -> dict[str, Any]:
+    def _json_items(self) -> Iterator[tuple[str, Any]]:
         """``trials``, ``params`` (per name: ``key``, ``initial``, ``value``, ``stderr``,
         ``ci_low``, ``ci_high``, ``ci_level``, and the uncorrected ``stderr_iid``, ``ci_low_iid``,
         ``ci_high_iid``), ``residual_correlation`` (``lag1`` per trial and channel,
@@ -230,36 +236,34 @@ class FitResult:
         half_iid = (self.ci_high - self.ci_low) / 2 / np.sqrt(self.variance_factor)
         for i, name in enumerate(self.names):
             params[name] = {
-                "key": self.keys[i],
+                "key": self.param_keys[i],
                 "initial": float(self.initial[i]),
-                "value": float(self.values[i]),
+                "value": float(self.fitted_values[i]),
                 "stderr": _finite(self.stderr[i]),
                 "ci_low": _finite(self.ci_low[i]),
                 "ci_high": _finite(self.ci_high[i]),
                 "ci_level": CI_LEVEL,
                 "stderr_iid": _finite(self.stderr_iid[i]),
-                "ci_low_iid": _finite(self.values[i] - half_iid[i]),
-                "ci_high_iid": _finite(self.values[i] + half_iid[i]),
+                "ci_low_iid": _finite(self.fitted_values[i] - half_iid[i]),
+                "ci_high_iid": _finite(self.fitted_values[i] + half_iid[i]),
             }
-        return {
-            "trials": [t.label for t in self.trials],
-            "params": params,
-            "residual_correlation": {"lag1": self.lag1, "variance_factor": self.variance_factor},
-            "residual_before": self.residual_before,
-            "residual_after": self.residual_after,
-            "samples": self.samples,
-            "sim_runs": self.sim_runs,
-            "converged": self.converged,
-            "message": self.message,
-            "alignment": self.alignments,
-            "robot_config": str(self.robot_path) if self.robot_path else None,
-        }
+        yield "trials", [t.label for t in self.trials]
+        yield "params", params
+        yield "residual_correlation", {"lag1": self.lag1, "variance_factor": self.variance_factor}
+        yield "residual_before", self.residual_before
+        yield "residual_after", self.residual_after
+        yield "samples", self.samples
+        yield "sim_runs", self.sim_runs
+        yield "converged", self.converged
+        yield "message", self.message
+        yield "alignment", self.alignments
+        yield "robot_config", str(self.robot_path) if self.robot_path else None
 
     def table_row(self) -> dict[str, Any]:
         """Flat results for a batch table: values, CI bounds, RMS before/after, runs."""
         row: dict[str, Any] = {}
         for i, name in enumerate(self.names):
-            row[name] = float(self.values[i])
+            row[name] = float(self.fitted_values[i])
             row[f"{name}_ci_low"] = _finite(self.ci_low[i])
             row[f"{name}_ci_high"] = _finite(self.ci_high[i])
         row["rms_before"] = self.residual_before["rms"]
@@ -370,9 +374,9 @@ def fit_trials(
     return FitResult(
         trials=sides,
         names=names,
-        keys=keys,
+        param_keys=keys,
         initial=x0,
-        values=x,
+        fitted_values=x,
         stderr=stderr,
         ci_low=x - tq * stderr,
         ci_high=x + tq * stderr,
@@ -683,12 +687,20 @@ def _value(value: Any) -> str:
     raise InputError(f"toml: expected a TOML value, found {type(value).__name__}")
 
 
-def write_fit(result: FitResult, out_dir: str | Path, *, robot_name: str = "robot_fitted.toml") -> list[Path]:
-    """Write ``fit.json`` and the fitted robot config into ``out_dir``; returns the paths."""
+def write_fit(
+    result: FitResult, out_dir: str | Path, *, robot_name: str = "robot_fitted.toml"
+) -> tuple[FitResult, list[Path]]:
+    """Write the fitted robot config and ``fit.json`` into ``out_dir``.
+
+    Returns the written result (``result`` with ``robot_path`` set: its JSON is
+    ``fit.json``) and the paths ``[fit.json, robot_name]``.
+    """
     out = Path(out_dir)
     fitted = ", ".join(
         f"{n} = {v:.4g} [{lo:.4g}, {hi:.4g}]"
-        for n, v, lo, hi in zip(result.names, result.values, result.ci_low, result.ci_high, strict=True)
+        for n, v, lo, hi in zip(
+            result.names, result.fitted_values, result.ci_low, result.ci_high, strict=True
+        )
     )
     header = (
         f"Fitted by `trackkit fit` from {result.robot_source}\n"
@@ -697,6 +709,6 @@ def write_fit(result: FitResult, out_dir: str | Path, *, robot_name: str = "robo
         f"{result.residual_after['rms']:.4g}"
     )
     robot_path = write_text(out / robot_name, toml_dumps(result.robot_data, header=header))
-    result.robot_path = robot_path
-    json_path = write_json(out / "fit.json", result.to_dict())
-    return [json_path, robot_path]
+    written = replace(result, robot_path=robot_path)
+    json_path = write_json(out / "fit.json", written.to_dict())
+    return written, [json_path, robot_path]

@@ -64,7 +64,7 @@ def fit(
         case=case,
         start=start,
     )
-    write_fit(result, out)
+    result, _ = write_fit(result, out)
     fit_figures(result, out)
     data = result.to_dict()
     if json:

@@ -218,7 +218,8 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
     result = compare(data_dir, out / "sim_leap", robot=robot)
     files = write_comparison(result, out)
     fit = fit_trials([data_dir], DEFAULT_PARAMS, robot_path=robot_path, seed=0)
-    files += write_fit(fit, out)
+    fit, fit_files = write_fit(fit, out)
+    files += fit_files
     files += fit_figures(fit, out)
     truth = json.loads((data_dir / "truth.json").read_text(encoding="utf-8"))["overrides"]
     fit_rows = []
@@ -228,10 +229,10 @@ def demo_section(out_dir: Path, *, robot_path: Path | None = None, quiet: bool =
             {
                 "parameter": name,
                 "start": float(fit.initial[i]),
-                "fitted": float(fit.values[i]),
+                "fitted": float(fit.fitted_values[i]),
                 "95% CI": f"[{fit.ci_low[i]:.4g}, {fit.ci_high[i]:.4g}]",
                 "generated with": true,
-                "error %": None if true is None else 100 * (fit.values[i] - true) / true,
+                "error %": None if true is None else 100 * (fit.fitted_values[i] - true) / true,
             }
         )
     rel = lambda p: p.relative_to(Path(out_dir)).as_posix()  # noqa: E731
