@@ -2,24 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from trackkit.atomic import atomic_path, write_json
 from trackkit.cli.common import JsonOpt, OutOpt, QuietOpt, RobotOpt, command, parse_sets, print_json, progress
 from trackkit.errors import InputError
-
-ROW_KEYS = (
-    "leap_height_bl",
-    "leap_length_bl",
-    "exit_speed_m_s",
-    "exit_angle_deg",
-    "flight_time_s",
-    "max_speed_bl_s",
-    "pitch_at_exit_deg",
-)
 
 
 def register(app: typer.Typer) -> None:
@@ -70,7 +58,7 @@ def sim(
             raise InputError("--sweep: expected no --render (one video per run is not written in sweeps)")
         return _sweep(protocol, case, robot, sets, seed, sweep, jobs, out, json, quiet)
     from sim2d.runner import simulate, write_outputs
-    from trackkit.results import with_definitions
+    from trackkit.report.sim import run_document, run_text
 
     if render and out is None:
         raise InputError("--render: expected --out DIR for the video, found no --out")
@@ -78,38 +66,15 @@ def sim(
     result = simulate(proto, rob, seed=seed)
     if out is not None:
         write_outputs(result, out, render=render)
-    doc = {
-        "protocol": proto.name,
-        "case": case,
-        "metrics": with_definitions(result.metrics) if result.metrics is not None else {},
-        "events": result.events,
-        "truth": result.truth,
-    }
     if json:
-        print_json(doc)
+        print_json(run_document(result, case))
         return
-    from trackkit.report.tables import text_table
-
-    rows = [{"metric": k, "value": _fmt(v)} for k, v in (result.metrics or {}).items()]
-    rows += [{"metric": f"truth.{k}", "value": _fmt(v)} for k, v in result.truth.items()]
-    typer.echo(f"sim {proto.name}" + (f" [{case}]" if case else "") + f", {result.track.duration_s:.2f} s")
-    typer.echo(text_table(rows))
-    phases = ", ".join(f"{n}@{t:.2f}s" for n, t in result.events["phases"])
-    typer.echo(f"phases: {phases}")
-    if out is not None:
-        video = f", {result.track.meta.view}.mp4" if render else ""
-        typer.echo(f"wrote {out}/track.csv, telemetry.csv, metrics.json{video}")
-
-
-def _fmt(value: object) -> str:
-    if isinstance(value, float):
-        return "nan" if value != value else f"{value:.4g}"
-    return str(value)
+    typer.echo(run_text(result, case, out=out, render=render))
 
 
 def _sweep(protocol, case, robot, sets, seed, spec, jobs, out, json, quiet) -> None:
     from sim2d.sweep import parse_sweep, run_sweep
-    from trackkit.report.tables import text_table
+    from trackkit.report.sim import sweep_document, sweep_failure, sweep_text, write_sweep
 
     key, values = parse_sweep(spec)
     if jobs is not None and jobs < 1:
@@ -124,39 +89,22 @@ def _sweep(protocol, case, robot, sets, seed, spec, jobs, out, json, quiet) -> N
     )  # fmt: skip
     for _ in bar:  # close the bar
         pass
+    doc = sweep_document(protocol, case, key, rows)
     if out is not None:
-        import pandas as pd
-
-        Path(out).mkdir(parents=True, exist_ok=True)
-        with atomic_path(Path(out) / "sweep.csv") as tmp:
-            pd.DataFrame(rows).to_csv(tmp, index=False)
-    doc = {"protocol": str(protocol), "case": case, "key": key, "rows": rows}
-    if out is not None:
-        write_json(Path(out) / "sweep.json", doc)
+        write_sweep(doc, out)
     if json:
         print_json(doc)
     else:
-        ok = next((r for r in rows if r.get("status") != "failed"), {})
-        if "leap_height_bl" in ok or not ok:
-            shown = list(ROW_KEYS)
-        else:  # a top-view (horizontal-plane) run: its own metrics
-            skip = {key, "status", "error"}
-            shown = [k for k in ok if k not in skip and not k.startswith("truth_")]
-        cols = (key, *shown, "status")
-        typer.echo(text_table([{c: _fmt(r.get(c)) for c in cols} for r in rows]))
-    failed = [r for r in rows if r.get("status") == "failed"]
-    if failed:
-        first = failed[0]
-        typer.echo(
-            f"error: {len(failed)} of {len(rows)} sweep values failed ({key} = "
-            f"{', '.join(_fmt(r[key]) for r in failed)}); the first: {first['error']}",
-            err=True,
-        )
+        typer.echo(sweep_text(doc))
+    failure = sweep_failure(doc)
+    if failure:
+        typer.echo(f"error: {failure}", err=True)
         raise typer.Exit(code=1)
 
 
 def _paper(robot, sets, seed, out, json, quiet) -> None:
     from sim2d.paper import paper_table, write_paper
+    from trackkit.report.sim import paper_text
 
     result = paper_table(robot_path=robot, sets=sets, seed=seed, quiet=quiet)
     if out is not None:
@@ -164,8 +112,4 @@ def _paper(robot, sets, seed, out, json, quiet) -> None:
     if json:
         print_json(result)
         return
-    from trackkit.report.tables import text_table
-
-    typer.echo(text_table(result["rows_text"]))
-    for note in result["notes"]:
-        typer.echo(f"- {note}")
+    typer.echo(paper_text(result))
