@@ -3,7 +3,8 @@
 What is asserted is what holds today (issue #10): no frame more than half a body
 length off is flagged ``ok``, and a run whose verdict is ``ok`` is within a tenth
 of a body length (median over its ok frames). The 0.5 px median / 1.5 px p95
-targets do not hold on these scenes yet (see ``python benchmarks/track_scorecard.py``).
+targets do not hold on most of these scenes yet (see ``python benchmarks/track_scorecard.py``
+and ``benchmarks/results/track_scorecard_after_trkcore.md``: 2 of 60 scenes).
 """
 
 from __future__ import annotations
@@ -45,7 +46,8 @@ def test_thirty_scenes_side_and_top(outcomes):
     assert len(outcomes) == N_SCENES
     assert {s.view for s, _, _ in outcomes} == {"side", "top"}
     for _, result, err in outcomes:
-        assert result is not None or "expected a target to track" in err
+        nothing = ("expected a target to track", "expected a region of about the robot's size")
+        assert result is not None or any(text in err for text in nothing)
 
 
 def test_no_wrong_lock_is_flagged_ok(outcomes):
@@ -62,7 +64,7 @@ def test_no_wrong_lock_is_flagged_ok(outcomes):
 
 def test_an_ok_verdict_is_close(outcomes):
     for scene, result, _ in outcomes:
-        if result is None or result.info["verdict"] != "ok":
+        if result is None or result.info.verdict != "ok":
             continue
         d, gt = result.trial.data, scene.truth
         ok = (d["flag"] == "ok").to_numpy()

@@ -47,8 +47,10 @@ Pipeline (one pass over the video, frames streamed):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import statistics
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -90,6 +92,7 @@ from trackkit.vision.segment import (
     measure,
 )
 from trackkit.vision.sequence import open_source
+from trackkit.vision.shape import footprint, silhouette_polygons
 from trackkit.vision.silhouette import silhouette_moments
 
 VIEWS = ("side", "top")
@@ -126,26 +129,30 @@ class TrackOptions:
     open_px: int | None = None  # None: OPEN_FRACTION of the body's width when scaled, else 3 px
     init: tuple[float, float, int | None] | None = None  # --init X,Y[@FRAME]: the target is there
 
-    def validate(self) -> None:
-        """Reject impossible option values with one-line errors."""
+    def __post_init__(self) -> None:
+        """Reject impossible option values with one-line errors (options are checked once, when made)."""
         if self.view not in VIEWS:
-            raise InputError(f"--view: expected one of {list(VIEWS)}, found {self.view!r}")
+            raise InputError(f"view: expected one of {list(VIEWS)}, found {self.view!r}")
         if self.target not in TARGETS:
-            raise InputError(f"--target: expected one of {list(TARGETS)}, found {self.target!r}")
+            raise InputError(f"target: expected one of {list(TARGETS)}, found {self.target!r}")
         if self.polarity not in POLARITIES:
-            raise InputError(f"--polarity: expected one of {list(POLARITIES)}, found {self.polarity!r}")
+            raise InputError(f"polarity: expected one of {list(POLARITIES)}, found {self.polarity!r}")
         if self.px_per_mm is not None and not self.px_per_mm > 0:
-            raise InputError(f"--px-per-mm: expected a positive number, found {self.px_per_mm}")
+            raise InputError(f"px_per_mm: expected a positive number, found {self.px_per_mm}")
         if self.px_per_mm is not None and self.calib is not None:
-            raise InputError("--px-per-mm and --calib: expected at most one scale, found both")
+            raise InputError("px_per_mm and calib: expected at most one scale, found both")
         if isinstance(self.waterline, str) and self.waterline not in ("auto", "none"):
-            raise InputError(f"--waterline: expected auto or none, found {self.waterline!r}")
+            raise InputError(f"waterline: expected auto, none or a row in px, found {self.waterline!r}")
+        if not self.max_speed_bl_s > 0 or self.max_gap < 0:
+            raise InputError(
+                f"max_speed_bl_s, max_gap: expected > 0 and >= 0, found {self.max_speed_bl_s}, {self.max_gap}"
+            )
         if self.init is not None and self.init[2] is not None and self.init[2] < self.start:
-            raise InputError(f"--init: expected a frame >= --start {self.start}, found {self.init[2]}")
+            raise InputError(f"init: expected a frame >= the first frame {self.start}, found {self.init[2]}")
         if self.roi is not None:
             x0, y0, x1, y1 = self.roi
             if x1 <= x0 or y1 <= y0 or x0 < 0 or y0 < 0:
-                raise InputError(f"--roi: expected X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1, found {self.roi}")
+                raise InputError(f"roi: expected X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1, found {self.roi}")
 
 
 def parse_init(text: str | None) -> tuple[float, float, int | None] | None:
@@ -165,9 +172,9 @@ def parse_init(text: str | None) -> tuple[float, float, int | None] | None:
         x, y = (float(v) for v in point.split(","))
         k = int(frame) if frame else None
     except ValueError:
-        raise InputError(f"--init: expected X,Y or X,Y@FRAME (pixels, frame index), found {text!r}") from None
+        raise InputError(f"init: expected X,Y or X,Y@FRAME (pixels, frame index), found {text!r}") from None
     if k is not None and k < 0:
-        raise InputError(f"--init: expected a frame index >= 0, found {k}")
+        raise InputError(f"init: expected a frame index >= 0, found {k}")
     return x, y, k
 
 
@@ -207,8 +214,52 @@ def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
     except ValueError:
         vals = ()
     if len(vals) != 4:
-        raise InputError(f"--roi: expected four numbers X0,Y0,X1,Y1, found {text!r}")
+        raise InputError(f"roi: expected four numbers X0,Y0,X1,Y1, found {text!r}")
     return vals  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class TrackInfo:
+    """How a video was tracked (``metrics.json``'s ``tracking`` block; :meth:`to_dict` keeps its keys).
+
+    Examples
+    --------
+    >>> info = TrackInfo(video="a.mp4", view="side", target="robot", frames=10, frames_tracked=9)
+    >>> info.to_dict()["frames_tracked"], info.verdict
+    (9, 'ok')
+    """
+
+    video: str
+    view: str
+    target: str
+    frames: int
+    frames_tracked: int  # detections that passed the self-check
+    frames_interpolated: int = 0
+    frames_lost: int = 0
+    segments: int = 1
+    fps: float = math.nan
+    timing: str = ""
+    px_per_mm: float | None = None
+    scale_from: str | None = None
+    body_length_px: float = math.nan
+    waterline_px: float | None = None
+    waterline_from: str = "none"
+    polarity: str = "dark"
+    nose_from: str = ""
+    reference_point: str = ""
+    background_frames: int = 0
+    smoother: dict[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    verdict: str = "ok"
+    frames_ok: int = 0
+    median_score: float = math.nan
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (the keys other tools read), warnings as a list."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out["warnings"] = list(self.warnings)
+        out["smoother"] = dict(self.smoother)
+        return out
 
 
 @dataclass
@@ -217,17 +268,22 @@ class TrackResult:
 
     trial: Trial
     metrics: dict[str, Any]
-    info: dict[str, Any]
+    info: TrackInfo
     background: np.ndarray | None = None
 
     @property
     def quality(self) -> dict[str, Any]:
         """How well the target was followed: frame counts, segments, tracked fraction, warnings."""
-        keys = ("frames", "frames_tracked", "frames_interpolated", "frames_lost", "segments", "warnings")
-        out = {k: self.info[k] for k in keys if k in self.info}
-        frames = int(self.info.get("frames") or 0)
-        out["tracked_fraction"] = float(self.info.get("frames_tracked", 0)) / frames if frames else 0.0
-        return out
+        i = self.info
+        return {
+            "frames": i.frames,
+            "frames_tracked": i.frames_tracked,
+            "frames_interpolated": i.frames_interpolated,
+            "frames_lost": i.frames_lost,
+            "segments": i.segments,
+            "warnings": list(i.warnings),
+            "tracked_fraction": i.frames_tracked / i.frames if i.frames else 0.0,
+        }
 
 
 # ----------------------------------------------------------------------------- silhouette offset
@@ -357,17 +413,27 @@ class _Tracklet:
         self.blobs: list[Blob] = []
         self.det_areas: list[float] = []
         self.det_lengths: list[float] = []
+        self.fits: list[float] = []  # shape fit of each hit in [0, 1] (1 when no shape is known)
+        self.fit_sum = 0.0
 
-    def add(self, k: int, blob: Blob, cand: Candidate) -> None:
+    def add(self, k: int, blob: Blob, cand: Candidate, fit: float = 1.0) -> None:
         self.hits.append(k)
         self.blobs.append(blob)
         self.det_areas.append(cand.area_px)
         self.det_lengths.append(cand.length_px)
+        self.fits.append(fit)
+        self.fit_sum += fit
 
     def pop(self) -> None:
         """Forget the last hit."""
-        for lst in (self.hits, self.blobs, self.det_areas, self.det_lengths):
+        self.fit_sum -= self.fits[-1]
+        for lst in (self.hits, self.blobs, self.det_areas, self.det_lengths, self.fits):
             lst.pop()
+
+    def recent_fit(self, n: int = 10) -> float:
+        """Mean shape fit of the last ``n`` hits."""
+        last = self.fits[-n:]
+        return sum(last) / len(last) if last else 0.0
 
     def det_length(self) -> float:
         """Median detection bounding-box length of the last hits."""
@@ -412,12 +478,13 @@ class _Tracklet:
         return math.hypot(b1.x_px - b0.x_px, b1.y_px - b0.y_px) / (self.hits[-1] - self.hits[-2])
 
     def score(self) -> float:
-        """Evidence that this is a real moving body: hits weighted by how well a constant
-        acceleration through the previous three hits predicts each next one, and by area
-        consistency (clutter jumps and changes size; a body moves smoothly)."""
+        """Evidence that this is the target: hits weighted by how well a constant
+        acceleration through the previous three hits predicts each next one, by area
+        consistency (clutter jumps and changes size; a body moves smoothly) and by each
+        hit's shape fit (clutter of the wrong size or shape counts for nothing)."""
         n = len(self.hits)
         if n < 4:
-            return 0.5 * n
+            return 0.5 * self.fit_sum
         x = np.array([b.x_px for b in self.blobs])
         y = np.array([b.y_px for b in self.blobs])
         k = np.array(self.hits, dtype=float)
@@ -436,7 +503,7 @@ class _Tracklet:
         w[3:] = 1.0 / (1.0 + (r / r0) ** 2)
         w[:3] = np.mean(w[3:])
         w /= 1.0 + np.abs(np.log(area / np.median(area))) / 0.3
-        return float(w.sum())
+        return float((w * np.asarray(self.fits)).sum())
 
     def path_px(self) -> float:
         xs = np.array([b.x_px for b in self.blobs])
@@ -576,22 +643,50 @@ class _Detector:
         return seg, out
 
     def measure(
-        self, gray: np.ndarray, cand: Candidate, wl, *, band_hint: float, seg: Candidates | None = None
+        self,
+        gray: np.ndarray,
+        cand: Candidate,
+        wl,
+        *,
+        band_hint: float,
+        seg: Candidates | None = None,
+        trim: Callable[[Candidates, int, Blob], Candidates | None] | None = None,
     ) -> Blob | None:
-        """Full-resolution soft-edged moments of the candidate's region."""
+        """Full-resolution soft-edged moments of the candidate's region.
+
+        ``trim(seg, label, blob)``: a copy of the segmentation with the region cut to what
+        may belong to the target (the silhouette's footprint at the measured pose), measured
+        again; None keeps the first measurement.
+        """
         band = int(min(8, 2 + math.ceil(0.5 * band_hint)))
-        H, W = self.shape
-        if seg is not None:
-            return measure(
-                seg,
-                cand.label,
-                self.B,
-                gray,
-                polarity=self.polarity,
-                band_px=band,
-                split_row=wl,
-                image_shape=(H, W),
-            )
+        region = (seg, cand.label) if seg is not None else self._region(gray, cand, band)
+        if region is None:
+            return None
+        seg, lab = region
+        blob = self._moments(seg, lab, gray, wl, band)
+        for _ in range(3 if trim is not None else 0):  # each pass from the better pose
+            assert trim is not None
+            trimmed = trim(seg, lab, blob)
+            if trimmed is None:
+                break
+            seg = trimmed
+            blob = self._moments(seg, lab, gray, wl, band)
+        return blob
+
+    def _moments(self, seg: Candidates, lab: int, gray: np.ndarray, wl, band: int) -> Blob:
+        return measure(
+            seg,
+            lab,
+            self.B,
+            gray,
+            polarity=self.polarity,
+            band_px=band,
+            split_row=wl,
+            image_shape=self.shape,
+        )
+
+    def _region(self, gray: np.ndarray, cand: Candidate, band: int) -> tuple[Candidates, int] | None:
+        """The candidate's region segmented at full resolution in a window around its box."""
         pad = band + self.open_px + 2 * self.f + 4
         bx0, by0, bx1, by1 = cand.bbox
         rx0, ry0, rx1, ry1 = self.roi
@@ -621,16 +716,7 @@ class _Detector:
             cand_full.labels[merged] = lab
             x, y = np.nonzero(merged)[1], np.nonzero(merged)[0]
             cand_full.stats[lab, :4] = (x.min(), y.min(), x.max() - x.min() + 1, y.max() - y.min() + 1)
-        return measure(
-            cand_full,
-            lab,
-            self.B,
-            gray,
-            polarity=self.polarity,
-            band_px=band,
-            split_row=wl,
-            image_shape=(H, W),
-        )
+        return cand_full, lab
 
 
 def _clipped(bbox, win, roi) -> bool:
@@ -645,7 +731,7 @@ def _clipped(bbox, win, roi) -> bool:
 
 
 def _best_chain(
-    tracks: list[_Tracklet], opt: TrackOptions, fps: float, bl_px: float | None
+    tracks: list[_Tracklet], opt: TrackOptions, fps: float, bl_px: float | None, shaped: bool = False
 ) -> list[_Tracklet]:
     """The most body-like tracklet (:meth:`_Tracklet.score`), extended by non-overlapping tracklets
     that continue its motion within the gate."""
@@ -659,7 +745,7 @@ def _best_chain(
             tracks.insert(0, seeded)
     chain = [tracks[0]]
     for t in tracks[1:]:
-        if len(t.hits) < 3:
+        if len(t.hits) < 3 or (shaped and statistics.median(t.fits) < SCORE_MIN):
             continue
         s0, s1 = t.hits[0], t.hits[-1]
         if any(not (s1 < c.hits[0] or s0 > c.hits[-1]) for c in chain):
@@ -747,91 +833,256 @@ def _auto_polarity(frames: list[np.ndarray], B: np.ndarray, roi) -> str:
     return "dark" if dark >= bright else "bright"
 
 
-def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackResult:
-    """Track the target of one video (see the module notes); returns trial, metrics and info.
+@dataclass(frozen=True)
+class FrameModel:
+    """What the background stage found, before any frame is tracked.
+
+    ``background``: the grey background image; ``roi``: the searched window (clipped
+    to the frame); ``waterline_px`` (None: no water line) and how it was found;
+    ``polarity`` the target's, resolved (never ``auto``).
+    """
+
+    background: np.ndarray
+    roi: tuple[int, int, int, int]
+    waterline_px: float | None
+    waterline_from: str
+    waterline_rejected: bool
+    polarity: str
+
+
+class Tracker:
+    """One tracking run, in stages that can be called (and tested) one by one.
+
+    background model (:meth:`background_model`) → foreground and candidates
+    (:meth:`candidates`) → scoring (:meth:`fit`) → association (:meth:`associate`,
+    :meth:`step`) → refinement (soft-edged moments of the chosen region,
+    :meth:`_Detector.measure`) → the best chain of tracklets (:meth:`best_chain`) →
+    quality, gaps and metrics (:meth:`result`). :func:`track_video` is ``Tracker(options,
+    robot).run(path)``.
 
     Examples
     --------
-    >>> track_video("/nonexistent.mp4", TrackOptions(), None)
-    Traceback (most recent call last):
-    ...
-    trackkit.errors.InputError: /nonexistent.mp4: expected a readable video file, found nothing there
+    >>> from trackkit.config import load_robot
+    >>> t = Tracker(TrackOptions(view="top", px_per_mm=1.0), load_robot())
+    >>> t.options.view, t.model is not None
+    ('top', True)
     """
-    opt = options
-    opt.validate()
-    src = open_source(path, fps=opt.fps, start=opt.start, end=opt.end)
-    W, H = src.width, src.height
-    roi = opt.roi or (0, 0, W, H)
-    roi = (max(roi[0], 0), max(roi[1], 0), min(roi[2], W), min(roi[3], H))
-    if roi[2] - roi[0] < 8 or roi[3] - roi[1] < 8:
-        raise InputError(f"--roi: expected a window inside the {W}x{H} video, found {opt.roi}")
-    scale = opt.px_per_mm
-    scale_from = "--px-per-mm" if scale else None
-    if opt.calib is not None:
-        scale, scale_from = read_calibration(opt.calib), f"--calib {opt.calib}"
-    bl_mm = robot.body.length_mm if (robot is not None and opt.target == "robot") else None
-    if opt.open_px is None:  # resolved once, into a copy: the caller's options stay as they were
-        opt = dataclasses.replace(opt, open_px=open_px_for(robot, opt.view, scale, opt.target))
 
-    stream = src.frames()
-    total = (opt.end or src.container_frames or 0) - opt.start
-    nbuf = buffer_frames(W, H, total)
-    buf: list[tuple[int, np.ndarray]] = []
-    for k, gray in stream:
-        buf.append((k, gray))
-        if len(buf) == 1 and opt.target == "robot":
-            # the silhouette's moments and offset (both cached) now, while the decoder fills the buffer
-            silhouette_moments(robot, opt.view)
-            if scale:
-                silhouette_offset(robot, opt.view, scale, open_px=opt.open_px)
-        if len(buf) >= nbuf:
-            break
-    bg_frames = [g for _, g in buf]
-    if opt.start > 0 or opt.end is not None:  # the background from the whole video, not the selection
-        bg_frames = _whole_video_frames(path, opt.fps, 25) or bg_frames
-    B = median_background(bg_frames)
-    wl_rejected = False
-    if opt.waterline == "none" or opt.view == "top":
-        wl = None
-        wl_from = "none"
-    elif opt.waterline == "auto":
-        wl = detect_waterline(B[roi[1] : roi[3], roi[0] : roi[2]]) + roi[1]
-        wl_from = "auto (strongest row step of the background)"
-        if not waterline_spans_frame(B[roi[1] : roi[3], roi[0] : roi[2]], wl - roi[1]):
-            wl, wl_from, wl_rejected = None, "auto: no water line spans the frame (none used)", True
-    else:
-        wl = float(opt.waterline)
-        if not 0 <= wl < H:
-            raise InputError(f"--waterline-px: expected a row inside 0..{H - 1}, found {wl}")
-        wl_from = "--waterline-px"
-    polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
-    if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
-        B = median_background(bg_frames, polarity=polarity)
+    def __init__(self, options: TrackOptions, robot: Robot | None) -> None:
+        self.robot = robot
+        scale, scale_from = options.px_per_mm, ("--px-per-mm" if options.px_per_mm else None)
+        if options.calib is not None:
+            scale, scale_from = read_calibration(options.calib), f"--calib {options.calib}"
+        self.scale: float | None = scale
+        self.scale_from: str | None = scale_from
+        robot_target = robot is not None and options.target == "robot"
+        self.bl_mm: float | None = robot.body.length_mm if (robot is not None and robot_target) else None
+        if options.open_px is None:  # resolved once, into a copy: the caller's options stay as they were
+            options = dataclasses.replace(
+                options, open_px=open_px_for(robot, options.view, scale, options.target)
+            )
+        self.options = options
+        self.bl_px: float | None = scale * self.bl_mm if (scale and self.bl_mm) else None
+        #: known shape (robot at a known scale): every detection is scored against the
+        #: silhouette, and the score chooses the target (quality.py checks it again afterwards)
+        self.extent_ratio = (
+            silhouette_moments(robot, options.view).length_mm / self.bl_mm
+            if (robot_target and robot is not None and self.bl_mm)
+            else 1.0
+        )
+        self.tracks: list[_Tracklet] = []
+        self.alive: list[_Tracklet] = []
+        self._scan_in = 0
+        self.fps = 0.0
+        self.frames: FrameModel | None = None
+        self.det: _Detector | None = None
 
-    # detection at reduced resolution (large frames), precise measurement at full resolution
-    f = max(1, int(round(math.sqrt((roi[2] - roi[0]) * (roi[3] - roi[1]) / 120_000))))
-    det = _Detector(B, roi, polarity, f, opt.open_px)
-    det.calibrate([g for _, g in buf])
-    extent_ratio = silhouette_moments(robot, opt.view).length_mm / bl_mm if opt.target == "robot" else 1.0
-    tracks: list[_Tracklet] = []
-    alive: list[_Tracklet] = []
+    @functools.cached_property
+    def model(self) -> ShapeModel | None:
+        """The robot's shape at the known scale (None: blob, or no scale): what a detection must fit.
 
-    blpx = scale * bl_mm if (scale and bl_mm) else None
-    state = {"scan_in": 0}
+        Every detection is scored against it (:meth:`fit`) and the score chooses the target;
+        :mod:`trackkit.vision.quality` checks the same score afterwards.
+        """
+        off = self.offset
+        return None if off is None else off.shape()
 
-    def gates(tr: _Tracklet, k: int) -> tuple[float, float, float, float, float]:
+    @functools.cached_property
+    def offset(self) -> SilhouetteOffset | None:
+        """The segmented silhouette at the known scale (None: blob, or no scale); measured once."""
+        opt, robot = self.options, self.robot
+        if robot is None or opt.target != "robot" or not self.scale:
+            return None
+        return silhouette_offset(robot, opt.view, self.scale, open_px=opt.open_px or 3)
+
+    # ------------------------------------------------------------------ background model
+    def background_model(self, path: str | Path, src, buf: list[tuple[int, np.ndarray]]) -> FrameModel:
+        """Background, water line and polarity (the background from the whole video with --start/--end)."""
+        opt = self.options
+        W, H = src.width, src.height
+        roi = opt.roi or (0, 0, W, H)
+        roi = (max(roi[0], 0), max(roi[1], 0), min(roi[2], W), min(roi[3], H))
+        if roi[2] - roi[0] < 8 or roi[3] - roi[1] < 8:
+            raise InputError(f"roi: expected a window inside the {W}x{H} video, found {opt.roi}")
+        bg_frames = [g for _, g in buf]
+        if opt.start > 0 or opt.end is not None:  # the background from the whole video, not the selection
+            bg_frames = _whole_video_frames(path, opt.fps, 25) or bg_frames
+        B = median_background(bg_frames)
+        wl_rejected = False
+        wl: float | None
+        if opt.waterline == "none" or opt.view == "top":
+            wl = None
+            wl_from = "none"
+        elif opt.waterline == "auto":
+            wl = detect_waterline(B[roi[1] : roi[3], roi[0] : roi[2]]) + roi[1]
+            wl_from = "auto (strongest row step of the background)"
+            if not waterline_spans_frame(B[roi[1] : roi[3], roi[0] : roi[2]], wl - roi[1]):
+                wl, wl_from, wl_rejected = None, "auto: no water line spans the frame (none used)", True
+        else:
+            wl = float(opt.waterline)
+            if not 0 <= wl < H:
+                raise InputError(f"waterline: expected a row inside 0..{H - 1}, found {wl}")
+            wl_from = "--waterline-px"
+        polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
+        if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
+            B = median_background(bg_frames, polarity=polarity)
+        frames = FrameModel(B, roi, wl, wl_from, wl_rejected, polarity)
+        if opt.polarity == "auto" and self.model is not None:
+            frames = self.polarity_by_fit(
+                frames, lambda pol: median_background(bg_frames, polarity=pol), [g for _, g in buf]
+            )
+        return frames
+
+    def polarity_by_fit(
+        self, frames: FrameModel, background_for: Callable[[str], np.ndarray], sample: list[np.ndarray]
+    ) -> FrameModel:
+        """The polarity (dark or bright) under which the buffered frames hold a region that fits the
+        silhouette best; ``frames`` unchanged when neither does (median best fit under SCORE_MIN).
+
+        ``background_for(polarity)``: the background for the target's side. The brightness
+        statistics of ``auto`` are fooled by a textured bed or patches with more contrast than
+        the robot; the robot's shape is not.
+        """
+        fits = {}
+        models = {}
+        for pol in ("dark", "bright"):
+            B = frames.background if pol == frames.polarity else background_for(pol)
+            fm = dataclasses.replace(frames, background=B, polarity=pol)
+            self.start(fm, self.fps or 1.0, sample)
+            best = []
+            for g in sample[:: max(1, len(sample) // 5)][:5]:
+                top = 0.0
+                for c in [c for c in self.candidates(g) if self.plausible(c)][:4]:
+                    b = self.measure(g, c, band_hint=0.0)
+                    top = max(top, self.fit(b)) if b is not None else top
+                best.append(top)
+            fits[pol], models[pol] = float(np.median(best)) if best else 0.0, fm
+        pol = max(fits, key=lambda p: fits[p])
+        self.det, self.frames = None, None
+        return models[pol] if fits[pol] >= SCORE_MIN else frames
+
+    def start(self, frames: FrameModel, fps: float, calibration: list[np.ndarray]) -> None:
+        """Set up the foreground detector (reduced resolution in large frames) for a run."""
+        roi = frames.roi
+        f = max(1, int(round(math.sqrt((roi[2] - roi[0]) * (roi[3] - roi[1]) / 120_000))))
+        assert self.options.open_px is not None
+        self.det = _Detector(frames.background, roi, frames.polarity, f, self.options.open_px)
+        self.det.calibrate(calibration)
+        self.frames, self.fps = frames, fps
+        self.tracks, self.alive, self._scan_in = [], [], 0
+
+    # ------------------------------------------------------------------ candidates and scoring
+    def candidates(self, gray: np.ndarray) -> list[Candidate]:
+        """Foreground regions of the whole ROI (reduced resolution in large frames), largest first."""
+        assert self.det is not None
+        return self.det.detect(gray)
+
+    def fit(self, blob: Blob) -> float:
+        """Shape fit of a measured region in [0, 1]: the silhouette's at the known scale (1 without one)."""
+        if self.model is None:
+            return 1.0
+        lam1, lam2 = principal_moments(blob.cov)
+        s = shape_scores(
+            np.array([blob.area_px]), np.array([lam1]), np.array([lam2]), self.model, SIGMA_ROBOT
+        )
+        return float(s[0])
+
+    def measure(self, gray: np.ndarray, cand: Candidate, *, band_hint: float, seg=None) -> Blob | None:
+        """Refinement: the soft-edged moments of a candidate's region, for the robot (known scale)
+        cut to the silhouette's footprint at the measured pose first (:meth:`trim`)."""
+        assert self.det is not None and self.frames is not None
+        trim = self.trim if self.model is not None else None
+        return self.det.measure(gray, cand, self.frames.waterline_px, band_hint=band_hint, seg=seg, trim=trim)
+
+    def trim(self, seg: Candidates, lab: int, blob: Blob) -> Candidates | None:
+        """A copy of ``seg`` whose region ``lab`` keeps only the pixels inside the silhouette's
+        footprint (grown by a margin) at the pose of ``blob``, the nose where the third moment says
+        (or the other way when that covers more of the region); None when nothing falls outside
+        it (the region is the robot alone).
+        """
+        off = self.offset
+        assert self.robot is not None and self.scale and self.bl_px and off is not None
+        bx, by, bw, bh = (int(v) for v in seg.stats[lab, :4])
+        win = (seg.x0 + bx, seg.y0 + by, seg.x0 + bx + bw, seg.y0 + by + bh)
+        region = seg.labels[by : by + bh, bx : bx + bw] == lab
+        n = int(region.sum())
+        margin = (
+            1.0 + 0.02 * self.bl_px
+        )  # the blur rim (fillPoly adds the outline); the pose error shrinks pass by pass
+        polys = silhouette_polygons(self.robot, self.options.view)
+        best, best_in = np.zeros_like(region), -1
+        # the nose first where the third moment says (as the silhouette's), the other way only if needed
+        first = blob.axis_deg if blob.skew * off.skew_sign >= 0 else blob.axis_deg + 180.0
+        for ang in (first, first + 180.0):
+            if best_in >= 0.9 * n:
+                break
+            a = math.radians(ang)
+            ref = (
+                blob.x_px - (off.forward_px * math.cos(a) - off.up_px * math.sin(a)),
+                blob.y_px - (-off.forward_px * math.sin(a) - off.up_px * math.cos(a)),
+            )
+            fp = footprint(polys, self.scale, ref, ang, win, margin).astype(bool)
+            n_in = int((region & fp).sum())
+            if n_in > best_in:
+                best, best_in = fp, n_in
+        if n - best_in <= max(2, 0.005 * n) or best_in < 0.5 * n:
+            return None  # nothing to cut, or the pose is too far off for the footprint to help
+        # a copy of the region's box (plus the band measure() looks at), not of the whole window
+        H, W = seg.labels.shape
+        pad = 12
+        cx0, cy0, cx1, cy1 = max(bx - pad, 0), max(by - pad, 0), min(bx + bw + pad, W), min(by + bh + pad, H)
+        labels = seg.labels[cy0:cy1, cx0:cx1].copy()
+        labels[by - cy0 : by - cy0 + bh, bx - cx0 : bx - cx0 + bw][region & ~best] = 0
+        stats = seg.stats.copy()
+        stats[lab, 0], stats[lab, 1] = bx - cx0, by - cy0
+        return dataclasses.replace(
+            seg, x0=seg.x0 + cx0, y0=seg.y0 + cy0, D=seg.D[cy0:cy1, cx0:cx1], labels=labels, stats=stats
+        )
+
+    def plausible(self, cand: Candidate) -> bool:
+        """Whether a candidate may start a tracklet: with a known shape, of about the robot's area."""
+        return self.model is None or 0.33 <= cand.area_px / self.model.area_px2 <= 3.0
+
+    # ------------------------------------------------------------------ association
+    def gates(self, tr: _Tracklet, k: int) -> tuple[float, float, float, float, float]:
+        """Prediction (x, y) for frame ``k``, its gate, the one-step speed gate and the size (px)."""
         px, py, gap = tr.predict(k)
-        ref = blpx or tr.size_px() / extent_ratio
-        step_gate = opt.max_speed_bl_s * ref / src.fps * gap + 0.1 * ref + 3.0
+        ref = self.bl_px or tr.size_px() / self.extent_ratio
+        step_gate = self.options.max_speed_bl_s * ref / self.fps * gap + 0.1 * ref + 3.0
         gate = step_gate
         if len(tr.hits) >= 3:  # known velocity: it changes by at most half a body length per frame
             gate = min(gate, (0.5 * ref + 0.3 * tr.speed_px()) * gap + 3.0)  # (+30 % of the speed)
         return px, py, gate, step_gate, ref
 
-    def associate(k: int, gray: np.ndarray, cands: list, pool: list[_Tracklet], seg=None) -> set[int]:
+    def associate(
+        self, k: int, gray: np.ndarray, cands: list[Candidate], pool: list[_Tracklet], seg=None
+    ) -> set[int]:
+        """Extend the tracklets of ``pool`` by the candidates within their gates (greedy, cheapest
+        first); returns the indices of the candidates taken."""
+        assert self.det is not None and self.frames is not None
         pairs = []
         for ti, tr in enumerate(pool):
-            px, py, gate, step_gate, _ = gates(tr, k)
+            px, py, gate, step_gate, _ = self.gates(tr, k)
             area, size = tr.area(), tr.det_length()
             last = tr.blobs[-1]
             for ci, c in enumerate(cands):
@@ -840,21 +1091,27 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
                     continue
                 dist = math.hypot(c.x_px - px, c.y_px - py)
                 if dist <= gate and math.hypot(c.x_px - last.x_px, c.y_px - last.y_px) <= step_gate:
-                    pairs.append((dist / gate + abs(math.log(ratio)), ti, ci))
+                    # nearer the prediction, the tracklet's size and (known shape) the robot's size first
+                    cost = dist / gate + abs(math.log(ratio))
+                    if self.model is not None:
+                        cost += abs(math.log(c.area_px / self.model.area_px2))
+                    pairs.append((cost, ti, ci))
         used_t, used_c = set(), set()
         for _, ti, ci in sorted(pairs):
             if ti in used_t or ci in used_c:
                 continue
             used_t.add(ti)
             used_c.add(ci)
-            blob = det.measure(gray, cands[ci], wl, band_hint=pool[ti].speed_px(), seg=seg)
+            blob = self.measure(gray, cands[ci], band_hint=pool[ti].speed_px(), seg=seg)
             if blob is not None:
-                pool[ti].add(k, blob, cands[ci])
+                pool[ti].add(k, blob, cands[ci], self.fit(blob))
         return used_c
 
-    def follow(k: int, gray: np.ndarray, leader: _Tracklet) -> None:
+    def _follow(self, k: int, gray: np.ndarray, leader: _Tracklet) -> None:
         """Measure a confirmed target in a window around its prediction (full resolution)."""
-        px, py, gate, _, ref = gates(leader, k)
+        assert self.det is not None and self.frames is not None
+        roi = self.frames.roi
+        px, py, gate, _, ref = self.gates(leader, k)
         last = leader.blobs[-1]
         # the last region's box moved to the prediction, grown by a few times the recent
         # prediction error, the rotation of the box and the blur band
@@ -868,77 +1125,140 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
             int(min(roi[3], math.ceil(y1 + dy + m))),
         )
         if win[2] - win[0] >= 8 and win[3] - win[1] >= 8:
-            seg, cands = det.detect_window(gray, win)
-            associate(k, gray, cands, [leader], seg)
+            seg, cands = self.det.detect_window(gray, win)
+            self.associate(k, gray, cands, [leader], seg)
             if leader.hits[-1] == k and _clipped(leader.blobs[-1].bbox, win, roi):
                 leader.pop()  # the region reaches the window's edge: measure it again in a wide window
-                half = 0.75 * max(last.length_px, ref * extent_ratio) + gate + 12
+                half = 0.75 * max(last.length_px, ref * self.extent_ratio) + gate + 12
                 win = (
                     int(max(roi[0], math.floor(px - half))),
                     int(max(roi[1], math.floor(py - half))),
                     int(min(roi[2], math.ceil(px + half))),
                     int(min(roi[3], math.ceil(py + half))),
                 )
-                seg, cands = det.detect_window(gray, win)
-                associate(k, gray, cands, [leader], seg)
+                seg, cands = self.det.detect_window(gray, win)
+                self.associate(k, gray, cands, [leader], seg)
 
-    def process(k: int, gray: np.ndarray) -> None:
-        leader = max(alive, key=lambda t: len(t.hits)) if alive else None
-        confirmed = f > 1 and leader is not None and len(leader.hits) >= 10 and leader.hits[-1] == k - 1
+    def step(self, k: int, gray: np.ndarray) -> None:
+        """One frame: follow the confirmed target in a window, or scan the ROI and associate."""
+        assert self.det is not None and self.frames is not None
+        det, alive, opt = self.det, self.alive, self.options
+        leader = max(alive, key=lambda t: t.fit_sum) if alive else None
+        confirmed = (
+            det.f > 1
+            and leader is not None
+            and len(leader.hits) >= 10
+            and leader.hits[-1] == k - 1
+            and leader.recent_fit() >= SCORE_MIN
+        )
         if confirmed:
+            assert leader is not None
             # large frames: a confirmed target is followed in a window, the ROI scanned only
             # every SCAN_EVERY frames (or while other tracklets are alive) for new targets
-            follow(k, gray, leader)
-            state["scan_in"] -= 1
-            if state["scan_in"] > 0 and len(alive) == 1:
+            self._follow(k, gray, leader)
+            self._scan_in -= 1
+            # no rival that fits the silhouette (clutter of the wrong shape is no reason to scan)
+            rivals = [
+                t for t in alive if t is not leader and (self.model is None or t.recent_fit() >= SCORE_MIN)
+            ]
+            if self._scan_in > 0 and not rivals:
                 alive[:] = [t for t in alive if k - t.hits[-1] <= opt.max_gap]
-                det.update_threshold(tracks)
+                det.update_threshold(self.tracks)
                 return
-        state["scan_in"] = SCAN_EVERY
-        cands = det.detect(gray)
+        self._scan_in = SCAN_EVERY
+        cands = self.candidates(gray)
         pool = alive
         if confirmed:
+            assert leader is not None
             pool = [t for t in alive if t is not leader]
             if leader.hits[-1] == k:  # its region is taken
                 lb = leader.blobs[-1]
                 near = 0.6 * lb.length_px
                 cands = [c for c in cands if math.hypot(c.x_px - lb.x_px, c.y_px - lb.y_px) > near]
-        used = associate(k, gray, cands, pool)
+        used = self.associate(k, gray, cands, pool)
         # new tracklets: not specks (2 % of the largest region), and once a target is confirmed,
         # only regions of a comparable size (half its area)
         floor = 0.02 * max((c.area_px for c in cands), default=0.0)
         if leader is not None and len(leader.hits) >= 10:
             floor = max(floor, 0.5 * leader.area())
         for ci, c in enumerate(cands):
-            if ci in used or c.area_px < floor:
+            if ci in used or c.area_px < floor or not self.plausible(c):
                 continue
-            blob = det.measure(gray, c, wl, band_hint=0.0)
+            blob = self.measure(gray, c, band_hint=0.0)
             if blob is not None:
                 tr = _Tracklet()
-                tr.add(k, blob, c)
-                tracks.append(tr)
+                tr.add(k, blob, c, self.fit(blob))
+                self.tracks.append(tr)
                 alive.append(tr)
         # a tracklet must be confirmed in consecutive frames before it may bridge gaps
         alive[:] = [t for t in alive if k - t.hits[-1] <= (opt.max_gap if len(t.hits) >= 3 else 0)]
-        det.update_threshold(tracks)
+        det.update_threshold(self.tracks)
 
-    for k, gray in buf:
-        process(k, gray)
-    buf_len = len(buf)
-    frame_ids = [k for k, _ in buf]
-    buf = []
-    for k, gray in stream:
-        process(k, gray)
-        frame_ids.append(k)
-    if not frame_ids:
-        raise InputError(f"{path}: expected frames in the selected range, found none")
-    chain = _best_chain(tracks, opt, src.fps, scale * bl_mm if (scale and bl_mm) else None)
-    if opt.init is not None and _seeded(tracks, opt.init, opt.start) is None:
-        x, y, k = opt.init
-        src.warnings.append(
-            f"--init {x:g},{y:g}@{opt.start if k is None else k}: expected a target region there, "
-            "found none; the target was chosen automatically"
+    def best_chain(self) -> list[_Tracklet]:
+        """The tracklets that make the target's track (see :func:`_best_chain`)."""
+        return _best_chain(self.tracks, self.options, self.fps, self.bl_px, self.model is not None)
+
+    # ------------------------------------------------------------------ the run
+    def run(self, path: str | Path) -> TrackResult:
+        """Track the target of one video (or image sequence) from its first selected frame to its last."""
+        opt, robot = self.options, self.robot
+        src = open_source(path, fps=opt.fps, start=opt.start, end=opt.end)
+        stream = src.frames()
+        total = (opt.end or src.container_frames or 0) - opt.start
+        nbuf = buffer_frames(src.width, src.height, total)
+        buf: list[tuple[int, np.ndarray]] = []
+        for k, gray in stream:
+            buf.append((k, gray))
+            if len(buf) == 1 and opt.target == "robot" and robot is not None:
+                silhouette_moments(robot, opt.view)  # cached, while the decoder fills the buffer
+                _ = self.model
+            if len(buf) >= nbuf:
+                break
+        frames = self.background_model(path, src, buf)
+        self.start(frames, src.fps, [g for _, g in buf])
+        for k, gray in buf:
+            self.step(k, gray)
+        buf_len = len(buf)
+        frame_ids = [k for k, _ in buf]
+        buf = []
+        for k, gray in stream:
+            self.step(k, gray)
+            frame_ids.append(k)
+        if not frame_ids:
+            raise InputError(f"{path}: expected frames in the selected range, found none")
+        if not self.tracks and self.model is not None:
+            raise InputError(
+                f"{path}: expected a region of about the robot's size ({self.model.area_px2:.0f} px² at "
+                f"{self.scale:g} px/mm), found none in {len(frame_ids)} frames: check the scale and view, "
+                "or track it as target blob"
+            )
+        chain = self.best_chain()
+        if opt.init is not None and _seeded(self.tracks, opt.init, opt.start) is None:
+            x, y, k = opt.init
+            src.warnings.append(
+                f"--init {x:g},{y:g}@{opt.start if k is None else k}: expected a target region there, "
+                "found none; the target was chosen automatically"
+            )
+        records = _records(chain, frame_ids)
+        return _finish(
+            path,
+            src,
+            records,
+            opt,
+            robot,
+            self.scale,
+            self.scale_from,
+            frames.waterline_px,
+            frames.waterline_from,
+            frames.polarity,
+            frames.background,
+            buf_len,
+            frames.waterline_rejected,
         )
+
+
+def _records(chain: list[_Tracklet], frame_ids: list[int]) -> list[dict[str, Any]]:
+    """One record per frame: the chain's measured region there (``found``) or nothing."""
     records = []
     by_frame = {k: b for t in chain for k, b in zip(t.hits, t.blobs, strict=True)}
     for k in frame_ids:
@@ -957,9 +1277,22 @@ def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackR
                 edge=b.touches_edge,
             )
         records.append(rec)
-    return _finish(
-        path, src, records, opt, robot, scale, scale_from, wl, wl_from, polarity, B, buf_len, wl_rejected
-    )
+    return records
+
+
+def track_video(path: str | Path, options: TrackOptions, robot: Robot) -> TrackResult:
+    """Track the target of one video (see the module notes); returns trial, metrics and info.
+
+    A thin wrapper: ``Tracker(options, robot).run(path)``.
+
+    Examples
+    --------
+    >>> track_video("/nonexistent.mp4", TrackOptions(), None)
+    Traceback (most recent call last):
+    ...
+    trackkit.errors.InputError: /nonexistent.mp4: expected a readable video file, found nothing there
+    """
+    return Tracker(options, robot).run(path)
 
 
 def _unwrap_axis(axis: np.ndarray) -> np.ndarray:
@@ -1136,7 +1469,7 @@ def _finish(
         robot=robot.name if (robot is not None and opt.target == "robot") else None,
         provenance=[{"file": str(path), "tool": "trackkit track"}],
     )
-    info = {
+    fields = {
         "video": str(path),
         "view": opt.view,
         "target": opt.target,
@@ -1162,9 +1495,8 @@ def _finish(
         ),
         "background_frames": int(buf_len),
         "smoother": opt.smoother.info(src.fps),
-        "warnings": warnings,
     }
-    meta["extra"] = {"tracking": info, "smoother": opt.smoother.info(src.fps)}
+    meta["extra"] = {"tracking": {**fields, "warnings": warnings}, "smoother": opt.smoother.info(src.fps)}
     trial_units = make_trial(data, origin=str(path), **meta)
     if nofit:
         from trackkit.analysis import leap, swim
@@ -1204,9 +1536,14 @@ def _finish(
     )
     verdict, quality = run_warnings(facts)
     warnings.extend(quality)
-    info["verdict"] = verdict
-    info["frames_ok"] = int(len(ok_idx))
-    info["median_score"] = facts.median_score
+    info = TrackInfo(
+        **fields,
+        warnings=tuple(warnings),
+        verdict=verdict,
+        frames_ok=int(len(ok_idx)),
+        median_score=facts.median_score,
+    )
+    meta["extra"] = {"tracking": info.to_dict(), "smoother": opt.smoother.info(src.fps)}
     out = data.copy()
     if not mm_known:
         for c in out.columns:
