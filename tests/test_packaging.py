@@ -92,6 +92,30 @@ def test_pyproject_installs_no_top_level_cli_and_bundles_the_data():
         assert pattern in data
 
 
+def test_every_data_file_in_the_packages_matches_a_package_data_glob():
+    """A wheel carries only the files the globs name: a new data file without one is missing after
+    ``pip install .`` (the generators ``datasets/make_*.py`` are the repository's, not the package's)."""
+    import tomllib
+
+    conf = tomllib.loads((REPO_DIR / "pyproject.toml").read_text())
+    globs = conf["tool"]["setuptools"]["package-data"]
+    assert "py.typed" in globs["trackkit"]  # PEP 561: the typed results type-check in a caller's code
+    seen = {}
+    for package in ("trackkit", "sim2d"):
+        root = REPO_DIR / package
+        files = {
+            (Path(d) / f).relative_to(root).as_posix()
+            for d, _, names in os.walk(root, followlinks=True)  # through the bundled folders' symlinks
+            for f in names
+            if "__pycache__" not in Path(d).parts and not f.endswith((".py", ".pyc"))
+        }
+        covered = {p.relative_to(root).as_posix() for g in globs.get(package, []) for p in root.glob(g)}
+        assert files <= covered, f"{package}: not in any package-data glob: {sorted(files - covered)}"
+        seen[package] = files
+    control = {"protocols/leap.toml", "datasets/video/side_leap.mp4", "py.typed"}
+    assert control <= seen["trackkit"]
+
+
 def test_python_dash_m_trackkit_runs_the_cli(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(REPO_DIR)}
     done = subprocess.run(
