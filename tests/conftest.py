@@ -47,3 +47,18 @@ def paper(tmp_path_factory):
     from sim2d.paper import paper_table
 
     return paper_table()
+
+
+@pytest.fixture(scope="session")
+def dyno_report(tmp_path_factory):
+    """``trackkit dyno datasets/dyno/session.toml --out DIR``, run once per session: ``(result, out_dir)``.
+
+    The tests read the folder; none may write into it.
+    """
+    from typer.testing import CliRunner
+
+    from trackkit.cli import app
+
+    out = tmp_path_factory.mktemp("dyno_report")
+    session = REPO / "datasets" / "dyno" / "session.toml"
+    return CliRunner().invoke(app, ["dyno", str(session), "--out", str(out)]), out

@@ -39,6 +39,7 @@ def test_import_trackkit_is_light_and_each_entry_point_loads_its_own_subsystem(t
     assert done.stdout.split("\n")[:4] == ["[]", "True", "[]", "trackkit.vision.track True"]
 
 
+@pytest.mark.slow  # a fresh process; in-process, the README doctest and the simulate test cover it
 def test_the_issues_one_liner(tmp_path):
     done = _run("import trackkit as tk; print(tk.simulate('leap').metrics['leap_height_bl'])", tmp_path)
     assert done.returncode == 0, done.stderr

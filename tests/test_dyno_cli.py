@@ -37,8 +37,8 @@ def test_session_json_contract():
     assert data["calibration"]["flagged_mass_g"] == [150.0]
 
 
-def test_session_report_files(tmp_path):
-    result = _run([str(SESSION), "--out", str(tmp_path)])
+def test_session_report_files(dyno_report):
+    result, tmp_path = dyno_report
     assert result.exit_code == 0, result.output
     names = sorted(p.name for p in tmp_path.iterdir())
     assert "dyno_report.md" in names and "dyno_thrust_vs_diameter.png" in names
@@ -118,10 +118,11 @@ def test_bad_input_in_a_real_process(tmp_path):
     assert proc.stderr.count("\n") == 1 and "x.csv" in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_report_trace_trials_are_drift_corrected(tmp_path):
+def test_report_trace_trials_are_drift_corrected(dyno_report):
     from trackkit.trial import read_trial
 
-    assert _run([str(SESSION), "--out", str(tmp_path)]).exit_code == 0
+    result, tmp_path = dyno_report
+    assert result.exit_code == 0, result.output
     truth = TRUTH["runs"][3]
     trial = read_trial(tmp_path / "dyno_trace_B3_D20.csv")
     assert trial.meta.source == "dyno"
