@@ -65,8 +65,14 @@ from trackkit.analysis.swim import top_metrics
 from trackkit.config import Robot
 from trackkit.errors import InputError
 from trackkit.trial import Trial, make_trial
-from trackkit.vision.background import buffer_frames, detect_waterline, median_background
+from trackkit.vision.background import buffer_frames, detect_waterline
 from trackkit.vision.calibrate import read_calibration
+from trackkit.vision.foreground import (
+    BackgroundModel,
+    frame_gain,
+    sample_frames,
+    signed_contrast,
+)
 from trackkit.vision.quality import (
     SCORE_MIN,
     SIGMA_BLOB,
@@ -85,10 +91,8 @@ from trackkit.vision.segment import (
     BLUR_PX,
     Blob,
     Candidates,
-    _grey_median,
     candidates,
     disc,
-    fast_median,
     measure,
 )
 from trackkit.vision.sequence import open_source
@@ -532,7 +536,6 @@ class _Detector:
         self.base_threshold = 12.0
         self.kernel = disc(max(2, int(round(open_px / factor)))) if open_px >= 2 else None
         self.shape = B.shape
-        self._bs_median = fast_median(self.Bs.ravel()[::7])
 
     def _small(self, gray: np.ndarray) -> np.ndarray:
         x0, y0, x1, y1 = self.roi
@@ -544,20 +547,14 @@ class _Detector:
         )
 
     def gain(self, small: np.ndarray) -> float:
-        """This frame's brightness over the background's (lighting flicker), from every 7th pixel.
-
-        The median of the frame over the median of the background, clamped to 0.5–2: the
-        target covers a small part of the frame and does not move the median.
-        """
-        mb = self._bs_median
-        g = _grey_median(small.ravel()[::7]) / mb if mb > 1 else 1.0
-        return min(max(g, 0.5), 2.0)
+        """This frame's brightness over the background's (lighting flicker): the median per-pixel ratio
+        over every 7th pixel, clamped to 0.5–2 (:func:`~trackkit.vision.foreground.frame_gain`)."""
+        return frame_gain(small, self.Bs)
 
     def _diff(self, small: np.ndarray) -> np.ndarray:
-        d = cv2.addWeighted(self.Bs, self.gain(small), small, -1.0, 0.0, dtype=cv2.CV_32F)
-        if self.polarity == "either":
-            d = np.abs(d)
-        return cv2.GaussianBlur(d if self.polarity in ("dark", "either") else -d, BLUR_KSIZE, BLUR_PX)
+        """Blurred contrast at reduced resolution (grey levels)."""
+        d = signed_contrast(small, self.Bs, self.gain(small), self.polarity)
+        return cv2.GaussianBlur(d, BLUR_KSIZE, BLUR_PX)
 
     def calibrate(self, frames: list[np.ndarray]) -> None:
         """Noise and an initial threshold from the buffered frames."""
@@ -806,28 +803,31 @@ def _seeded(tracks: list[_Tracklet], init: tuple[float, float, int | None], star
     return best
 
 
-def _whole_video_frames(path: str | Path, fps: float | None, n: int) -> list[np.ndarray]:
-    """``n`` grey frames spread evenly over the whole video (for the background of a --start/--end run).
+def _background_model(
+    path: str | Path, fps: float | None, buffered: list[tuple[int, np.ndarray]], *, whole: bool
+) -> BackgroundModel:
+    """The background model of the whole video, however ``--start/--end`` are set.
 
-    The whole file is decoded (streamed; only the ``n`` frames are kept).
+    ``whole``: the buffered frames are the whole video (it ended before the buffer
+    filled); else frames are sampled across the whole file
+    (:func:`~trackkit.vision.foreground.sample_frames`: the buffered ones where they
+    fall in the buffer, the others by seeking), falling back to the buffered frames
+    when the file cannot be sampled.
     """
-    src = open_source(path, fps=fps)
-    total = src.container_frames
-    if total <= 0:
-        return []
-    keep = set(np.linspace(0, total - 1, min(n, total)).round().astype(int).tolist())
-    return [g for k, g in src.frames() if k in keep]
+    if not whole:
+        frames = sample_frames(path, fps=fps, known=dict(buffered))
+        if len(frames) >= 3:
+            return BackgroundModel.from_frames(frames, len(frames))
+    return BackgroundModel.from_frames([g for _, g in buffered])
 
 
 def _auto_polarity(frames: list[np.ndarray], B: np.ndarray, roi) -> str:
     x0, y0, x1, y1 = roi
     dark = bright = 0.0
     Bs = B[y0:y1:4, x0:x1:4]  # every 4th pixel suffices
-    mb = fast_median(Bs.ravel())
     for g in frames[:: max(1, len(frames) // 5)][:5]:
-        gs = g[y0:y1:4, x0:x1:4].astype(np.float32)
-        gain = fast_median(gs.ravel()) / mb if mb > 1 else 1.0  # lighting flicker
-        d = gs - gain * Bs
+        gs = g[y0:y1:4, x0:x1:4]
+        d = -signed_contrast(gs, Bs, frame_gain(gs, Bs), "dark")  # gain: lighting flicker
         dark += float(np.percentile(-d, 99.9))
         bright += float(np.percentile(d, 99.9))
     return "dark" if dark >= bright else "bright"
@@ -916,7 +916,9 @@ class Tracker:
         return silhouette_offset(robot, opt.view, self.scale, open_px=opt.open_px or 3)
 
     # ------------------------------------------------------------------ background model
-    def background_model(self, path: str | Path, src, buf: list[tuple[int, np.ndarray]]) -> FrameModel:
+    def background_model(
+        self, path: str | Path, src, buf: list[tuple[int, np.ndarray]], *, whole: bool = False
+    ) -> FrameModel:
         """Background, water line and polarity (the background from the whole video with --start/--end)."""
         opt = self.options
         W, H = src.width, src.height
@@ -924,10 +926,12 @@ class Tracker:
         roi = (max(roi[0], 0), max(roi[1], 0), min(roi[2], W), min(roi[3], H))
         if roi[2] - roi[0] < 8 or roi[3] - roi[1] < 8:
             raise InputError(f"roi: expected a window inside the {W}x{H} video, found {opt.roi}")
-        bg_frames = [g for _, g in buf]
-        if opt.start > 0 or opt.end is not None:  # the background from the whole video, not the selection
-            bg_frames = _whole_video_frames(path, opt.fps, 25) or bg_frames
-        B = median_background(bg_frames)
+        # the background model of the whole video, however start/end are set (``whole``: the
+        # buffered frames are the whole video); robot: a slow target's ghost removed region by
+        # region; blob: the median (arbitrary scenes hold other jittering things of the target's
+        # polarity, the ball toss's hand-held stick)
+        bg = _background_model(path, opt.fps, buf, whole=whole)
+        B = bg.resolved()[0] if opt.target == "robot" else bg.median
         wl_rejected = False
         wl: float | None
         if opt.waterline == "none" or opt.view == "top":
@@ -944,13 +948,11 @@ class Tracker:
                 raise InputError(f"waterline: expected a row inside 0..{H - 1}, found {wl}")
             wl_from = "--waterline-px"
         polarity = opt.polarity if opt.polarity != "auto" else _auto_polarity([g for _, g in buf], B, roi)
-        if opt.target == "robot":  # on the background's side: a slow robot at a high frame rate leaves it
-            B = median_background(bg_frames, polarity=polarity)
+        if opt.target == "robot" and polarity != "either":  # on the target's own side: a slow robot leaves it
+            B = bg.resolved(polarity)[0]  # (either: the per-region choice of both sides, above)
         frames = FrameModel(B, roi, wl, wl_from, wl_rejected, polarity)
         if opt.polarity == "auto" and self.model is not None:
-            frames = self.polarity_by_fit(
-                frames, lambda pol: median_background(bg_frames, polarity=pol), [g for _, g in buf]
-            )
+            frames = self.polarity_by_fit(frames, lambda pol: bg.resolved(pol)[0], [g for _, g in buf])
         return frames
 
     def polarity_by_fit(
@@ -1214,7 +1216,9 @@ class Tracker:
                 _ = self.model
             if len(buf) >= nbuf:
                 break
-        frames = self.background_model(path, src, buf)
+        frames = self.background_model(
+            path, src, buf, whole=len(buf) < nbuf and opt.start == 0 and opt.end is None
+        )
         self.start(frames, src.fps, [g for _, g in buf])
         for k, gray in buf:
             self.step(k, gray)
