@@ -155,7 +155,9 @@ def test_pid_and_mixer_follow_the_paper():
     assert fw.step(0.03, level(1.0), base_duty_pct=12.0, pitch_ref_deg=0.0, motors=False).duty_top_pct == 0.0
 
 
-def test_stepwise_and_array_drivers_are_identical():
+@pytest.mark.parametrize("tilt_gate_deg", [8.0, None])
+def test_stepwise_and_array_drivers_are_identical(tilt_gate_deg):
+    # tilt gate off: run_filter takes its fixed-bias recursion between the idle stretches; on: the core
     rng = np.random.default_rng(3)
     n = 3000
     t = np.cumsum(rng.uniform(0.010, 0.020, n))
@@ -168,13 +170,16 @@ def test_stepwise_and_array_drivers_are_identical():
     )
     raw = np.round(raw + rng.normal(0, 200, raw.shape))
     ref = 10.0 * np.sin(2 * np.pi * 0.33 * t)
-    idle = t < 5.0
+    idle = (t < 5.0) | ((t > 12.0) & (t < 13.0))  # a second idle stretch: the bias adapts again
     control = t > 8.0
     limits = np.where(t > 20.0, "exit", "swim")
     base = np.where(t > 10.0, 24.0, 12.0)
     robot = load_robot(overrides={"controller.tilt_gate_deg": 8.0, "controller.ki": 1.0})
-    tr = run_firmware(t, raw, ref, robot, base_duty_pct=base, pitch_control=control, idle=idle, limits=limits)
-    fw = Firmware(robot)
+    tr = run_firmware(
+        t, raw, ref, robot, base_duty_pct=base, pitch_control=control, idle=idle, limits=limits,
+        tilt_gate_deg=tilt_gate_deg,
+    )  # fmt: skip
+    fw = Firmware(robot, tilt_gate_deg=tilt_gate_deg)
     rows = [
         fw.step(
             t[k],
@@ -189,6 +194,7 @@ def test_stepwise_and_array_drivers_are_identical():
     ]
     assert np.array_equal(tr.pitch_est_deg, [r.pitch_est_deg for r in rows])
     assert np.array_equal(tr.accel_used, [r.accel_used for r in rows])
+    assert np.array_equal(tr.bias_deg_s, [r.bias_deg_s for r in rows])
     assert np.array_equal(tr.u, [r.u for r in rows])
     assert np.array_equal(tr.duty_top_pct, [r.duty_top_pct for r in rows])
     assert np.array_equal(tr.duty_bot_pct, [r.duty_bot_pct for r in rows])

@@ -431,6 +431,10 @@ class FilterTrace:
 def imu_inputs_array(raw_counts: np.ndarray, imu: ImuMap = ImuMap()):
     """Vectorised :func:`imu_inputs` on an (N, 6) array; same numbers, element by element.
 
+    The accelerometer pitch takes ``math.atan2`` per sample: NumPy's vectorised ``arctan2``
+    (SIMD on some CPUs) differs from it in the last bit on a few percent of samples, which
+    would make the array drivers differ from :class:`Firmware` and from machine to machine.
+
     Examples
     --------
     >>> r, a, f = imu_inputs_array(np.array([[0, 0, 16384, 0, -131, 0]]))
@@ -444,7 +448,8 @@ def imu_inputs_array(raw_counts: np.ndarray, imu: ImuMap = ImuMap()):
     z = imu.z_sign * acc[:, imu.z_index]
     ax, ay, az = acc[:, 0], acc[:, 1], acc[:, 2]
     fnorm = np.sqrt(ax * ax + ay * ay + az * az)
-    return rate, np.degrees(np.arctan2(x, z)), fnorm
+    pitch = np.fromiter(map(math.atan2, x.tolist(), z.tolist()), dtype=float, count=len(x))
+    return rate, np.degrees(pitch), fnorm
 
 
 def _dt(t_s: np.ndarray) -> np.ndarray:
@@ -495,26 +500,86 @@ def run_filter(
     rate, acc, fnorm = imu_inputs_array(raw_counts, imu)
     dt = _dt(t_s)
     n = len(dt)
-    idle_l = [False] * n if idle is None else np.asarray(idle, dtype=bool).tolist()
     pitch = np.empty(n)
     bias = np.empty(n)
     used = np.empty(n, dtype=bool)
     if n == 0:
         return FilterTrace(pitch, bias, acc, fnorm, rate, used)
-    p, b, rej = float(acc[0] if pitch_deg is None else pitch_deg), float(bias_deg_s), 0.0
-    pl, bl, ul = [p], [b], [True]
+    idle_a = np.zeros(n, dtype=bool) if idle is None else np.asarray(idle, dtype=bool)
+    p, b = float(acc[0] if pitch_deg is None else pitch_deg), float(bias_deg_s)
+    pitch[0], bias[0], used[0] = p, b, True
+    if cfg.tilt_gate_deg is None:
+        # Only idle samples change the bias and no gate depends on the state: step the idle stretches
+        # with the core and run the ones in between (fixed bias) as the linear recursion.
+        edges = np.flatnonzero(np.diff(idle_a[1:].astype(np.int8))) + 2
+        spans = [slice(lo, hi) for lo, hi in zip([1, *edges.tolist()], [*edges.tolist(), n], strict=True)]
+    else:
+        spans = [slice(1, n)]
+    for s in spans:
+        if s.start >= s.stop:
+            continue
+        if cfg.tilt_gate_deg is None and not idle_a[s.start]:
+            pitch[s], used[s] = _fixed_bias_steps(p, b, dt[s], rate[s], acc[s], fnorm[s], cfg)
+            bias[s] = b
+        else:
+            pitch[s], bias[s], used[s] = _core_steps(p, b, dt[s], rate[s], acc[s], fnorm[s], idle_a[s], cfg)
+        p, b = float(pitch[s.stop - 1]), float(bias[s.stop - 1])
+    return FilterTrace(pitch, bias, acc, fnorm, rate, used)
+
+
+def _core_steps(
+    p: float,
+    b: float,
+    dt: np.ndarray,
+    rate: np.ndarray,
+    acc: np.ndarray,
+    fnorm: np.ndarray,
+    idle: np.ndarray,
+    cfg: FilterConfig,
+) -> tuple[list[float], list[float], list[bool]]:
+    """:func:`filter_step` sample by sample from the state ``(p, b)``: pitch, bias and accel_used."""
+    rej = 0.0
+    pl, bl, ul = [], [], []
     step = filter_step
     for dtk, rk, ak, fk, ik in zip(
-        dt.tolist()[1:], rate.tolist()[1:], acc.tolist()[1:], fnorm.tolist()[1:], idle_l[1:], strict=True
+        dt.tolist(), rate.tolist(), acc.tolist(), fnorm.tolist(), idle.tolist(), strict=True
     ):
         p, b, u, rej = step(p, b, dtk, rk, ak, fk, ik, cfg, rej)
         pl.append(p)
         bl.append(b)
         ul.append(u)
-    pitch[:] = pl
-    bias[:] = bl
-    used[:] = ul
-    return FilterTrace(pitch, bias, acc, fnorm, rate, used)
+    return pl, bl, ul
+
+
+def _fixed_bias_steps(
+    p: float,
+    b: float,
+    dt: np.ndarray,
+    rate: np.ndarray,
+    acc: np.ndarray,
+    fnorm: np.ndarray,
+    cfg: FilterConfig,
+) -> tuple[list[float], np.ndarray]:
+    """:func:`filter_step` over non-idle samples without a tilt gate, in the same floating-point steps.
+
+    With the bias fixed and only the ``|f|`` gate, which depends on the inputs alone, each step is
+    ``p = a*(p + x) + y`` with ``x = (rate - bias)*dt`` and, where the accelerometer is used,
+    ``a = tau/(tau + dt)``, ``y = (1 - a)*acc``, else ``a = 1``, ``y = -0.0`` (``1*v + -0.0`` is
+    ``v`` exactly). The per-sample terms are array operations (the same IEEE operations as the
+    scalar core), so only the three-operation recursion is a Python loop. Returns pitch and
+    accel_used.
+    """
+    x = (rate - b) * dt
+    ok = ~(np.abs(fnorm - 1.0) > cfg.accel_gate_g)  # the core's test, NaN included
+    alpha = cfg.tau_s / (cfg.tau_s + dt)
+    a = np.where(ok, alpha, 1.0)
+    y = np.where(ok, (1.0 - alpha) * acc, -0.0)
+    out = []
+    app = out.append
+    for ak, xk, yk in zip(a.tolist(), x.tolist(), y.tolist(), strict=True):
+        p = ak * (p + xk) + yk
+        app(p)
+    return out, ok
 
 
 def run_pid(
