@@ -17,6 +17,7 @@ from trackkit.control import (
     PidConfig,
     filter_step,
     imu_inputs,
+    imu_inputs_array,
     mix,
     run_filter,
     run_firmware,
@@ -199,6 +200,22 @@ def test_stepwise_and_array_drivers_are_identical(tilt_gate_deg):
     assert np.array_equal(tr.duty_top_pct, [r.duty_top_pct for r in rows])
     assert np.array_equal(tr.duty_bot_pct, [r.duty_bot_pct for r in rows])
     assert 0 < (~tr.accel_used).sum() < n  # both gates were exercised
+
+
+@pytest.mark.parametrize("counts", [True, False])
+def test_array_inputs_equal_the_scalar_inputs_bit_for_bit(counts):
+    # run_filter's vectorised inputs must be the numbers Firmware.step computes, sample by sample
+    rng = np.random.default_rng(7)
+    raw = rng.normal(0.0, 1.5, (4000, 6))
+    if counts:
+        imu, raw = ImuMap(), np.round(raw * 9000.0)
+    else:  # float inputs in g and deg/s, another axis map, column-major like attitude's body inputs
+        imu, raw = ImuMap(1.0, 1.0, rate_index=3, rate_sign=1, x_index=1, x_sign=-1), np.asfortranarray(raw)
+    rate, acc, fnorm = imu_inputs_array(raw, imu)
+    scalar = np.array([imu_inputs(row, imu) for row in raw.tolist()])
+    assert np.array_equal(rate, scalar[:, 0])
+    assert np.array_equal(acc, scalar[:, 1])
+    assert np.array_equal(fnorm, scalar[:, 2])
 
 
 # ----------------------------------------------------------------------------- real pendulum

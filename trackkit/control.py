@@ -442,12 +442,20 @@ def imu_inputs_array(raw_counts: np.ndarray, imu: ImuMap = ImuMap()):
     (1.0, 0.0, 1.0)
     """
     raw = np.asarray(raw_counts, dtype=float)
-    acc = raw[:, :3] / imu.accel_lsb_per_g
-    rate = imu.rate_sign * (raw[:, imu.rate_index] / imu.gyro_lsb_per_deg_s)
-    x = imu.x_sign * acc[:, imu.x_index]
-    z = imu.z_sign * acc[:, imu.z_index]
-    ax, ay, az = acc[:, 0], acc[:, 1], acc[:, 2]
-    fnorm = np.sqrt(ax * ax + ay * ay + az * az)
+
+    def scaled(j: int, lsb: float) -> np.ndarray:  # v / 1.0 is v exactly: float inputs are not copied
+        return raw[:, j] if lsb == 1.0 else raw[:, j] / lsb
+
+    ax, ay, az = (scaled(j, imu.accel_lsb_per_g) for j in range(3))
+    acc = (ax, ay, az)
+    rate = scaled(imu.rate_index, imu.gyro_lsb_per_deg_s)
+    rate = imu.rate_sign * rate  # a new array (never a view of the input)
+    x = acc[imu.x_index] if imu.x_sign == 1 else imu.x_sign * acc[imu.x_index]
+    z = acc[imu.z_index] if imu.z_sign == 1 else imu.z_sign * acc[imu.z_index]
+    fnorm = ax * ax
+    fnorm += ay * ay
+    fnorm += az * az
+    np.sqrt(fnorm, out=fnorm)
     pitch = np.fromiter(map(math.atan2, x.tolist(), z.tolist()), dtype=float, count=len(x))
     return rate, np.degrees(pitch), fnorm
 

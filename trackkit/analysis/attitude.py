@@ -171,7 +171,7 @@ def body_inputs(rec: ImuRecording, m: np.ndarray) -> np.ndarray:
     ``m`` is a signed permutation, so each body channel is one sensor channel
     with its sign (no matrix product over the samples).
     """
-    out = np.empty((rec.samples, 6))
+    out = np.empty((rec.samples, 6), order="F")  # column-contiguous: the filter reads it by channel
     for row in range(3):
         j = int(np.argmax(np.abs(m[row])))
         sign = float(m[row, j])
@@ -283,7 +283,7 @@ def reference_angle(
     """The truth angle of a recording (see the module docstring), or None without one."""
     if rec.reference_quat_wxyz is not None:
         q = rec.reference_quat_wxyz
-        norms = np.linalg.norm(q, axis=1)
+        norms = quaternion_norms(q)
         if not (norms > 0.5).all():
             row = int(np.argmax(~(norms > 0.5)))
             raise InputError(
@@ -291,8 +291,8 @@ def reference_angle(
                 f"found |q| = {norms[row]:.3g} at data row {row + 1}"
             )
         rv = rotation_vectors(q)
-        c = rv - rv.mean(axis=0)
-        cov = np.array([[float(c[:, i] @ c[:, j]) for j in range(3)] for i in range(3)])
+        c = [rv[:, i] - rv[:, i].mean() for i in range(3)]
+        cov = np.array([[float(c[i] @ c[j]) for j in range(3)] for i in range(3)])
         eig, vec = np.linalg.eigh(cov)  # the principal axis: first right-singular vector of c
         axis = vec[:, -1] * (1.0 if vec[np.argmax(np.abs(vec[:, -1])), -1] > 0 else -1.0)
         angle = np.degrees(rv @ axis)
@@ -326,13 +326,30 @@ def rotation_vectors(q_wxyz: np.ndarray) -> np.ndarray:
     [[0.0, 0.0, 0.3]]
     """
     q = np.asarray(q_wxyz, dtype=float)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    q = np.where(q[:, :1] < 0, -q, q)
-    v = q[:, 1:]
-    s = np.sqrt(np.einsum("ij,ij->i", v, v))
-    angle = 2.0 * np.arctan2(s, q[:, 0])
+    w, x, y, z = (q[:, i] for i in range(4))  # column by column: no (N, 4) temporaries
+    norm = quaternion_norms(q)
+    norm = np.where(w < 0, -norm, norm)  # q and -q are one rotation: take the one with w >= 0
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    s = np.sqrt(x * x + y * y + z * z)
+    angle = 2.0 * np.arctan2(s, w)
     scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
-    return v * scale[:, None]
+    out = np.empty((len(q), 3), order="F")
+    for k, v in enumerate((x, y, z)):
+        np.multiply(v, scale, out=out[:, k])
+    return out
+
+
+def quaternion_norms(q_wxyz: np.ndarray) -> np.ndarray:
+    """``|q|`` of each quaternion (rows W, X, Y, Z).
+
+    Examples
+    --------
+    >>> quaternion_norms(np.array([[1.0, 2.0, 2.0, 4.0]])).tolist()
+    [5.0]
+    """
+    q = np.asarray(q_wxyz, dtype=float)
+    w, x, y, z = (q[:, i] for i in range(4))
+    return np.sqrt(w * w + x * x + y * y + z * z)
 
 
 def rmse_after_offset(
@@ -510,6 +527,7 @@ __all__ = [
     "parse_axes",
     "pitch_agreement",
     "propose_axes",
+    "quaternion_norms",
     "reference_angle",
     "rmse_after_offset",
     "rotation_vectors",

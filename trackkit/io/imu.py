@@ -412,29 +412,32 @@ def _table(path: Path, prof: ImuProfile) -> ImuRecording:
         ) from None
     if len(frame) == 0:
         raise InputError(f"{origin}: expected data rows after the header, found none")
-    columns = list(frame.columns)
-    if all(frame[c].dtype.kind in "fi" for c in columns):
-        table = frame.to_numpy(dtype=float)
-    else:
-        table = np.column_stack([pd.to_numeric(frame[c], errors="coerce").to_numpy(float) for c in columns])
-    bad = ~np.isfinite(table)
-    if bad.any():
-        row, k = (int(v) for v in np.argwhere(bad)[0])
-        ch = next(c for c, j in index.items() if j == columns[k])
-        raise InputError(
-            f"{origin}: expected numbers in column {prof.columns[ch]!r} ({ch}), "
-            f"found {frame[columns[k]].iloc[row]!r} at data row {row + 1}"
+    values: dict[int, np.ndarray] = {}  # file column -> its numbers (one contiguous array each)
+    for col in frame.columns:
+        series = frame[col]
+        v = (
+            series.to_numpy(dtype=float)
+            if series.dtype.kind in "fi"
+            else pd.to_numeric(series, errors="coerce").to_numpy(float)
         )
+        bad = ~np.isfinite(v)
+        if bad.any():
+            row = int(np.argmax(bad))
+            ch = next(c for c, j in index.items() if j == col)
+            raise InputError(
+                f"{origin}: expected numbers in column {prof.columns[ch]!r} ({ch}), "
+                f"found {series.iloc[row]!r} at data row {row + 1}"
+            )
+        values[col] = v
 
     def block(channels: tuple[str, ...]) -> np.ndarray:
-        """The channels' columns in the reader's units (one copy)."""
-        picks = [columns.index(index[c]) for c in channels]
-        scale = []
-        for c in channels:
+        """The channels' columns in the reader's units, as one (N, k) array."""
+        out = np.empty((len(frame), len(channels)), order="F")  # column-contiguous, as it is used
+        for k, c in enumerate(channels):
             group = _GROUP.get(c, c)
             unit = prof.units.get(c, prof.units.get(group, _DEFAULT_UNITS.get(group, "")))
-            scale.append(unit_scale(c, unit) if unit else 1.0)
-        return table[:, picks] * np.array(scale)
+            np.multiply(values[index[c]], unit_scale(c, unit) if unit else 1.0, out=out[:, k])
+        return out
 
     t = block(("t",))[:, 0]
     check_time(t, origin, column=prof.columns["t"])
