@@ -1,15 +1,32 @@
-"""Benchmark: ``trackkit attitude`` over a one-hour 200 Hz IMU recording (720k rows).
+"""Benchmark: ``trackkit attitude`` over a one-hour 200 Hz IMU recording (720k rows), fresh processes.
 
 The recording is synthetic, in the RepoIMU layout the bundled ``repoimu``
 profile reads (``;``-separated, two header rows, m/s² and rad/s, a truth
 quaternion): a body swinging ±30° in pitch with noise and a gyro bias, its
-sensor axes (y, z, x) of the body. Prints the median of repeats for the
-library path of the command (``read_imu`` + ``attitude`` with the reference)
-against a baseline measured in the same run (plain ``pandas.read_csv`` of the
-same file), the end-to-end CLI time once (``--json``, interpreter start
-included), and checks the result (RMSE against the truth).
+sensor axes (y, z, x) of the body.
 
-Run: ``python benchmarks/bench_attitude.py [--repeats 5] [--hours 1] [--rate-hz 200]``.
+The target is the command a user runs, so what is timed is a fresh
+``python -m trackkit attitude`` process (interpreter start, imports, reading,
+filter, reference, JSON), in two forms:
+
+* ``--profile repoimu --reference --skip-s 3 --json``;
+* the generic ``--map t=...,ax=...`` form with ``--sep``, ``--header-rows``,
+  ``--units`` and ``--axes`` giving the same columns.
+
+Baselines, measured in the same run and interleaved with it (round-robin, so a
+load change on a shared machine hits all of them alike): a fresh
+``python -c pass`` (interpreter start) and a fresh process that imports pandas
+and runs ``pandas.read_csv`` on the same file (reading alone). Each is run
+``--repeats`` times (default 7, at least 5) after one warm-up; the medians of
+the wall time and of the CPU time (user + system of the child) are printed,
+with the ratios to the read_csv process. The child processes use a bytecode
+cache in a temporary folder, as an installed package has one.
+
+Also printed: the library path in this process (``read_imu`` + ``attitude``)
+against ``pandas.read_csv`` in this process, and a check that the CLI's
+``rmse_deg`` is the library's and that both CLI forms give the same pitch.
+
+Run: ``python benchmarks/bench_attitude.py [--repeats 7] [--hours 1] [--rate-hz 200]``.
 """
 
 from __future__ import annotations
@@ -17,6 +34,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -37,6 +56,13 @@ from trackkit.control import FilterConfig  # noqa: E402
 from trackkit.io.imu import load_profile, read_imu  # noqa: E402
 
 G = 9.80665
+#: The target of issue #13 and the margin aimed at (a loaded CI box).
+TARGET_S, AIM_S = 2.0, 1.4
+MAP = (
+    "t=Time (s),qw=Vicon Orientation W,qx=Vicon Orientation X,qy=Vicon Orientation Y,"
+    "qz=Vicon Orientation Z,ax=IMU Acceleration X,ay=IMU Acceleration Y,az=IMU Acceleration Z,"
+    "gx=IMU Gyroscope X,gy=IMU Gyroscope Y,gz=IMU Gyroscope Z"
+)
 
 
 def make_recording(path: Path, hours: float, rate_hz: float, seed: int = 0) -> int:
@@ -62,12 +88,24 @@ def make_recording(path: Path, hours: float, rate_hz: float, seed: int = 0) -> i
     return n
 
 
+def run_child(argv: list[str], env: dict[str, str]) -> tuple[float, float, str]:
+    """Run one fresh process; returns (wall s, CPU s of the child, stdout)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    out = subprocess.run(argv, capture_output=True, text=True, env=env, check=True)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, out.stdout
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--hours", type=float, default=1.0)
     parser.add_argument("--rate-hz", type=float, default=200.0)
     args = parser.parse_args()
+    repeats = max(5, args.repeats)
     robot = load_robot()
     cfg = FilterConfig.from_robot(robot)
     prof = load_profile("repoimu")
@@ -76,6 +114,7 @@ def main() -> None:
         n = make_recording(path, args.hours, args.rate_hz)
         size_mb = path.stat().st_size / 1e6
 
+        # --- in this process: the library path against read_csv
         def baseline():
             return pd.read_csv(path, sep=";", skiprows=2, header=None)
 
@@ -85,25 +124,57 @@ def main() -> None:
 
         baseline()
         res = ours()  # warm-up of both
-        t_base = median_time(baseline, args.repeats)
-        t_ours = median_time(ours, args.repeats)
-        env = {**os.environ, "PYTHONPATH": str(REPO)}
-        start = time.perf_counter()
-        out = subprocess.run(
-            [sys.executable, str(REPO / "cli.py"), "attitude", str(path), "--profile", "repoimu",
-             "--reference", "--skip-s", "3", "--json"],
-            capture_output=True, text=True, env=env, check=True,
-        )  # fmt: skip
-        t_cli = time.perf_counter() - start
-        cli = json.loads(out.stdout)
+        t_base = median_time(baseline, repeats)
+        t_ours = median_time(ours, repeats)
+
+        # --- fresh processes, interleaved
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env.update(PYTHONPATH=str(REPO), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pycache"))
+        py = sys.executable
+        read_code = f"import pandas; pandas.read_csv({str(path)!r}, sep=';', skiprows=2, header=None)"
+        cli = [py, "-m", "trackkit", "attitude", str(path)]
+        commands = {
+            "python -c pass": [py, "-c", "pass"],
+            "pandas.read_csv process": [py, "-c", read_code],
+            "CLI --profile repoimu": [*cli, "--profile", "repoimu", "--reference", "--skip-s", "3", "--json"],
+            "CLI --map": [
+                *cli, "--map", MAP, "--sep", ";", "--header-rows", "2", "--units", "accel=m/s2,gyro=rad/s",
+                "--axes", "y,z,x", "--reference", "--skip-s", "3", "--json",
+            ],
+        }  # fmt: skip
+        outputs = {name: run_child(argv, env)[2] for name, argv in commands.items()}  # warm-up
+        times: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
+        for _ in range(repeats):
+            for name, argv in commands.items():
+                wall, cpu, _ = run_child(argv, env)
+                times[name].append((wall, cpu))
+
+    wall = {k: statistics.median(w for w, _ in v) for k, v in times.items()}
+    cpu = {k: statistics.median(c for _, c in v) for k, v in times.items()}
+    ref = "pandas.read_csv process"
     print(f"recording: {n} rows ({args.hours:g} h at {args.rate_hz:g} Hz), {size_mb:.1f} MB")
-    print(f"pandas.read_csv (baseline):     median {t_base:.3f} s over {args.repeats}")
-    print(f"read_imu + attitude (--json):   median {t_ours:.3f} s over {args.repeats}")
-    print(f"ratio ours / read_csv:          {t_ours / t_base:.2f}")
-    print(f"CLI end to end (one run):       {t_cli:.3f} s (interpreter start and imports included)")
+    print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    print(f"\nin this process, median of {repeats}:")
+    print(f"  pandas.read_csv (baseline):    {t_base:.3f} s")
+    print(f"  read_imu + attitude:           {t_ours:.3f} s   ratio {t_ours / t_base:.2f}")
+    print(f"\nfresh processes, {repeats} interleaved rounds, medians (wall / CPU user+sys):")
+    for name in commands:
+        print(
+            f"  {name:26s} wall {wall[name]:6.3f} s  ({wall[name] / wall[ref]:4.2f}x read_csv)   "
+            f"CPU {cpu[name]:6.3f} s  ({cpu[name] / cpu[ref]:4.2f}x)"
+        )
+    for name in ("CLI --profile repoimu", "CLI --map"):
+        verdict = "holds" if wall[name] < TARGET_S else "MISSES"
+        print(f"  {name}: target < {TARGET_S:g} s {verdict}; aim <= {AIM_S:g} s: {wall[name] <= AIM_S}")
     s = res.summary
-    print(f"check: samples {s['samples']}, rmse_deg {s['rmse_deg']:.4f}, CLI rmse_deg {cli['rmse_deg']:.4f}")
-    assert s["samples"] == n == cli["samples"]
+    prof_out, map_out = json.loads(outputs["CLI --profile repoimu"]), json.loads(outputs["CLI --map"])
+    print(
+        f"\ncheck: samples {s['samples']}, rmse_deg {s['rmse_deg']:.6f} (library), "
+        f"{prof_out['rmse_deg']:.6f} (--profile), {map_out['rmse_deg']:.6f} (--map)"
+    )
+    assert s["samples"] == n == prof_out["samples"] == map_out["samples"]
+    assert prof_out["rmse_deg"] == s["rmse_deg"] == map_out["rmse_deg"], "the CLI forms must agree"
+    assert prof_out["pitch_deg_max"] == map_out["pitch_deg_max"]
     assert s["rmse_deg"] < 1.0, s["rmse_deg"]
 
 

@@ -579,9 +579,11 @@ def _fixed_bias_steps(
     """
     x = (rate - b) * dt
     ok = ~(np.abs(fnorm - 1.0) > cfg.accel_gate_g)  # the core's test, NaN included
-    alpha = cfg.tau_s / (cfg.tau_s + dt)
-    a = np.where(ok, alpha, 1.0)
-    y = np.where(ok, (1.0 - alpha) * acc, -0.0)
+    a = cfg.tau_s / (cfg.tau_s + dt)
+    y = (1.0 - a) * acc
+    if not ok.all():
+        a = np.where(ok, a, 1.0)
+        y = np.where(ok, y, -0.0)
     out = []
     app = out.append
     for ak, xk, yk in zip(a.tolist(), x.tolist(), y.tolist(), strict=True):

@@ -180,20 +180,38 @@ def body_inputs(rec: ImuRecording, m: np.ndarray) -> np.ndarray:
     return out
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """``a · b`` of two 1-D arrays without BLAS.
+
+    ``a @ b`` (and ``np.dot``, ``np.vdot``) on long vectors go through the threaded BLAS,
+    whose threads spin for tens of ms per call on a loaded machine; ``einsum`` sums in
+    NumPy's own loop (0.2 ms for 720k samples).
+
+    Examples
+    --------
+    >>> _dot(np.array([1.0, 2.0]), np.array([3.0, 4.0]))
+    11.0
+    """
+    return float(np.einsum("i,i->", a, b))
+
+
 def _detrended_corr(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> float:
-    """Pearson correlation of ``a`` and ``b`` after removing a straight line in ``t`` from each."""
+    """Pearson correlation of ``a`` and ``b`` after removing a straight line in ``t`` from each.
+
+    Dot products are :func:`_dot`.
+    """
     if len(t) < 3:
         return 0.0
     tc = t - t.mean()
-    tt = float(tc @ tc)
+    tt = _dot(tc, tc)
     if tt <= 0:
         return 0.0
     ra = a - a.mean()
-    ra -= tc * (float(tc @ ra) / tt)
+    ra -= tc * (_dot(tc, ra) / tt)
     rb = b - b.mean()
-    rb -= tc * (float(tc @ rb) / tt)
-    den = math.sqrt(float(ra @ ra) * float(rb @ rb))
-    return float(ra @ rb / den) if den > 0 else 0.0
+    rb -= tc * (_dot(tc, rb) / tt)
+    den = math.sqrt(_dot(ra, ra) * _dot(rb, rb))
+    return _dot(ra, rb) / den if den > 0 else 0.0
 
 
 def pitch_agreement(t_s: np.ndarray, rate_deg_s: np.ndarray, accel_pitch_deg: np.ndarray) -> float:
@@ -205,7 +223,9 @@ def pitch_agreement(t_s: np.ndarray, rate_deg_s: np.ndarray, accel_pitch_deg: np
     dt = np.empty_like(t_s)
     dt[0] = 0.0
     np.subtract(t_s[1:], t_s[:-1], out=dt[1:])
-    acc = np.degrees(np.unwrap(np.radians(accel_pitch_deg)))
+    acc = np.asarray(accel_pitch_deg, dtype=float)
+    if len(acc) > 1 and np.abs(np.diff(acc)).max() >= 180.0:  # unwrap only changes such jumps
+        acc = np.unwrap(acc, period=360.0)
     return _detrended_corr(np.cumsum(rate_deg_s * dt), acc, t_s)
 
 
@@ -292,10 +312,10 @@ def reference_angle(
             )
         rv = rotation_vectors(q)
         c = [rv[:, i] - rv[:, i].mean() for i in range(3)]
-        cov = np.array([[float(c[i] @ c[j]) for j in range(3)] for i in range(3)])
+        cov = np.array([[_dot(c[i], c[j]) for j in range(3)] for i in range(3)])
         eig, vec = np.linalg.eigh(cov)  # the principal axis: first right-singular vector of c
         axis = vec[:, -1] * (1.0 if vec[np.argmax(np.abs(vec[:, -1])), -1] > 0 else -1.0)
-        angle = np.degrees(rv @ axis)
+        angle = np.degrees(rv[:, 0] * axis[0] + rv[:, 1] * axis[1] + rv[:, 2] * axis[2])
         info: dict[str, Any] = {
             "kind": "quaternion",
             "principal_axis": [round(float(v), 6) for v in axis],
