@@ -44,16 +44,17 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from trackkit.bundled import bundled_path
 from trackkit.config import Robot, load_robot, nose_up_rate_axis
 from trackkit.constants import G_M_S2
+from trackkit.control import RAW_FIELDS
 from trackkit.errors import InputError
 from trackkit.schema import build, read_toml
 from trackkit.trial import check_time
@@ -261,15 +262,25 @@ def unit_scale(channel: str, unit: str) -> float:
 
 # ----------------------------------------------------------------------------- reading
 def is_robot_log(path: str | Path) -> bool:
-    """Whether a file's first line is the robot's 14-field header."""
-    from trackkit.io.telemetry import FIELDS
+    """Whether a file's first line is the robot's 14-field header.
 
+    Examples
+    --------
+    >>> from trackkit.bundled import bundled_path
+    >>> is_robot_log(bundled_path("datasets", "telemetry", "pitchup_30.csv"))
+    True
+    """
     try:
         with open(path, encoding="utf-8-sig", errors="replace") as handle:
             first = handle.readline()
     except OSError:
         return False
-    return tuple(c.strip() for c in first.strip().split(",")) == FIELDS
+    cells = tuple(c.strip() for c in first.strip().split(","))
+    if not set(RAW_FIELDS) <= set(cells):  # not even the IMU columns: the telemetry reader is not needed
+        return False
+    from trackkit.io.telemetry import FIELDS  # (imports pandas)
+
+    return cells == FIELDS
 
 
 def read_imu(
@@ -369,6 +380,83 @@ def header_names(lines: list[list[str]]) -> list[str]:
     return names
 
 
+def _numbers_fast(
+    path: Path, sep: str, decimal: str, header_rows: int, use: list[int]
+) -> dict[int, np.ndarray] | None:
+    """The used columns of a clean numeric table (file column -> values), or None to read it checked.
+
+    ``numpy.loadtxt`` parses a table of plain numbers as fast as ``pandas.read_csv`` and does
+    not need pandas, which costs a command ~0.2 s to import. Anything else -- a decimal comma,
+    a cell that is not a number, a short row, no rows, a non-finite value -- returns None, and
+    :func:`_numbers_checked` reads the file again and says what is wrong where.
+    """
+    if decimal != ".":
+        return None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contains no data": handled below
+            table = np.loadtxt(
+                path, dtype=float, delimiter=sep, comments=None, skiprows=header_rows, usecols=use,
+                ndmin=2, encoding="utf-8-sig",
+            )  # fmt: skip
+    except (ValueError, UnicodeDecodeError):
+        return None
+    if len(table) == 0 or not np.isfinite(table).all():
+        return None
+    return {col: table[:, k] for k, col in enumerate(use)}
+
+
+def _numbers_checked(
+    path: Path,
+    sep: str,
+    decimal: str,
+    header_rows: int,
+    use: list[int],
+    index: dict[str, int],
+    columns: dict[str, str],
+) -> dict[int, np.ndarray]:
+    """The used columns read with pandas (decimal commas), naming the first cell that is no number."""
+    import pandas as pd
+
+    origin = str(path)
+    options = dict(
+        sep=sep, header=None, skiprows=header_rows, usecols=use, decimal=decimal,
+        encoding="utf-8-sig", skip_blank_lines=True, engine="c",
+    )  # fmt: skip
+    try:
+        try:  # all numbers: parsed straight to float (fast)
+            frame = pd.read_csv(path, dtype=float, **options)
+        except ValueError:  # some cell is not a number: read as text to say which
+            frame = pd.read_csv(path, low_memory=False, **options)
+    except (pd.errors.ParserError, ValueError, UnicodeDecodeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(
+            f"{origin}: expected a {sep!r}-separated table, found unparsable text ({first})"
+        ) from None
+    if len(frame) == 0:
+        raise InputError(f"{origin}: expected data rows after the header, found none")
+    values: dict[int, np.ndarray] = {}  # file column -> its numbers (one contiguous array each)
+    for col in frame.columns:
+        series = frame[col]
+        v = (
+            series.to_numpy(dtype=float)
+            if series.dtype.kind in "fi"
+            else pd.to_numeric(series, errors="coerce").to_numpy(float)
+        )
+        bad = ~np.isfinite(v)
+        if bad.any():
+            row = int(np.argmax(bad))
+            ch = next(c for c, j in index.items() if j == col)
+            cell = series.iloc[row]
+            found = repr(cell) if isinstance(cell, str) else "nothing or NaN" if np.isnan(v[row]) else v[row]
+            raise InputError(
+                f"{origin}: expected numbers in column {columns[ch]!r} ({ch}), "
+                f"found {found} at data row {row + 1}"
+            )
+        values[col] = v
+    return values
+
+
 def _table(path: Path, prof: ImuProfile) -> ImuRecording:
     origin = str(path)
     sep = prof.sep
@@ -396,43 +484,14 @@ def _table(path: Path, prof: ImuProfile) -> ImuRecording:
         else:
             raise InputError(f"{origin}: expected a column {col!r} for {ch}, found columns {names}")
     use = sorted(set(index.values()))
-    options = dict(
-        sep=sep, header=None, skiprows=prof.header_rows, usecols=use, decimal=decimal,
-        encoding="utf-8-sig", skip_blank_lines=True, engine="c",
-    )  # fmt: skip
-    try:
-        try:  # all numbers: parsed straight to float (fast)
-            frame = pd.read_csv(path, dtype=float, **options)
-        except ValueError:  # some cell is not a number: read as text to say which
-            frame = pd.read_csv(path, low_memory=False, **options)
-    except (pd.errors.ParserError, ValueError, UnicodeDecodeError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(
-            f"{origin}: expected a {sep!r}-separated table, found unparsable text ({first})"
-        ) from None
-    if len(frame) == 0:
-        raise InputError(f"{origin}: expected data rows after the header, found none")
-    values: dict[int, np.ndarray] = {}  # file column -> its numbers (one contiguous array each)
-    for col in frame.columns:
-        series = frame[col]
-        v = (
-            series.to_numpy(dtype=float)
-            if series.dtype.kind in "fi"
-            else pd.to_numeric(series, errors="coerce").to_numpy(float)
-        )
-        bad = ~np.isfinite(v)
-        if bad.any():
-            row = int(np.argmax(bad))
-            ch = next(c for c, j in index.items() if j == col)
-            raise InputError(
-                f"{origin}: expected numbers in column {prof.columns[ch]!r} ({ch}), "
-                f"found {series.iloc[row]!r} at data row {row + 1}"
-            )
-        values[col] = v
+    values = _numbers_fast(path, sep, decimal, prof.header_rows, use)
+    if values is None:
+        values = _numbers_checked(path, sep, decimal, prof.header_rows, use, index, prof.columns)
+    rows = len(values[use[0]])
 
     def block(channels: tuple[str, ...]) -> np.ndarray:
         """The channels' columns in the reader's units, as one (N, k) array."""
-        out = np.empty((len(frame), len(channels)), order="F")  # column-contiguous, as it is used
+        out = np.empty((rows, len(channels)), order="F")  # column-contiguous, as it is used
         for k, c in enumerate(channels):
             group = _GROUP.get(c, c)
             unit = prof.units.get(c, prof.units.get(group, _DEFAULT_UNITS.get(group, "")))
