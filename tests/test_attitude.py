@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -112,6 +115,27 @@ def test_any_layout_units_axes_and_a_quaternion_truth_through_the_cli(tmp_path):
     assert {p.name for p in (tmp_path / "out").iterdir()} == {
         "attitude.csv", "attitude.csv.meta.json", "attitude.png", "attitude.json",
     }  # fmt: skip
+
+
+def test_a_json_run_imports_neither_pandas_nor_scipy_nor_matplotlib(tmp_path):
+    # the start-up of a fresh `trackkit attitude --json` is most of its time on a long file
+    # (benchmarks/bench_attitude.py): the plain-number reader, the filter and the reference need none
+    t, th, acc, gyro = pitching_body(duration_s=2.0)
+    f = _write_repo_style(tmp_path / "rec.csv", t, th, acc, gyro, "y,z,x", quat_axis=(0.0, 0.0, 1.0))
+    text = f.read_text().replace(",", ".")  # decimal points: the fast reader (commas go through pandas)
+    f.write_text(text)
+    code = (
+        "import atexit, runpy, sys\n"
+        "atexit.register(lambda: print(sorted({m.split('.')[0] for m in sys.modules} & "
+        "{'pandas', 'scipy', 'matplotlib'}), file=sys.stderr))\n"
+        f"sys.argv = ['trackkit', 'attitude', {str(f)!r}, '--profile', 'repoimu', '--reference', '--json']\n"
+        "runpy.run_module('trackkit', run_name='__main__')\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["rmse_deg"] < 1e-6
+    assert out.stderr.strip().splitlines()[-1] == "[]", out.stderr
 
 
 def test_map_and_units_options_and_auto_axes(tmp_path):

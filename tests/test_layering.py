@@ -31,7 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # 0 foundation: errors, files, constants, bundled data, processes; the package root
     # itself only as a target (``from trackkit import __version__``)
     ("trackkit", "trackkit.errors", "trackkit.atomic", "trackkit.constants", "trackkit.bundled",
-     "trackkit.ranges", "trackkit.procs", "trackkit.quiet"),
+     "trackkit.ranges", "trackkit.procs", "trackkit.quiet", "trackkit.timeaxis"),
     # 1 trial / config / schema, and what a loaded robot is made of
     ("trackkit.trial", "trackkit.config", "trackkit.schema", "trackkit.geometry", "trackkit.summary"),
     # 2 readers and the robot's parts
@@ -308,9 +308,9 @@ HEAVY = ("matplotlib", "rerun", "pymunk", "cv2", "pandas", "pyarrow", "dask", "d
          "imufusion", "skimage", "scipy.optimize", "scipy.signal", "scipy.stats", "scipy.integrate",
          "scipy.interpolate", "scipy.ndimage")  # fmt: skip
 
-#: Files whose light in-function imports their owners (tracker, simulator, IMU reader) are
+#: Files whose light in-function imports their owners (tracker, simulator) are
 #: reworking this session; every other library file imports at the top what is light.
-LAZY_PENDING = {"sim2d", "trackkit/vision", "trackkit/io/imu.py", "trackkit/report/track.py"}
+LAZY_PENDING = {"sim2d", "trackkit/vision", "trackkit/report/track.py"}
 
 
 def _loads(module: str) -> set[str]:

@@ -32,6 +32,7 @@ import pandas as pd
 
 from trackkit.atomic import atomic_path, write_json
 from trackkit.errors import InputError, where
+from trackkit.timeaxis import check_time
 
 #: Documented columns: name -> (unit, description). Other columns are allowed
 #: if their names are lower-case identifiers; names should end with a unit.
@@ -282,29 +283,6 @@ def make_trial(
             frame[name] = _numeric(frame[name], name, origin)
     check_time(frame["t_s"].to_numpy(dtype=float), origin, column="t_s")
     return Trial(frame.reset_index(drop=True), meta)
-
-
-def check_time(t: np.ndarray, origin: str, *, column: str = "t_s") -> None:
-    """Raise :class:`InputError` unless ``t`` is finite and strictly increasing.
-
-    Examples
-    --------
-    >>> check_time(np.array([0.0, 1.0, 0.5]), "log.csv")
-    Traceback (most recent call last):
-    ...
-    trackkit.errors.InputError: log.csv: expected strictly increasing 't_s', found 1 then 0.5 at row 3
-    """
-    bad = ~np.isfinite(t)
-    if bad.any():
-        row = int(np.argmax(bad))
-        raise InputError(f"{origin}: expected finite {column!r}, found {t[row]} at row {row + 1}")
-    steps = np.diff(t)
-    if (steps <= 0).any():
-        i = int(np.argmax(steps <= 0))
-        raise InputError(
-            f"{origin}: expected strictly increasing {column!r}, "
-            f"found {t[i]:g} then {t[i + 1]:g} at row {i + 2}"
-        )
 
 
 def _numeric(values: pd.Series, name: str, origin: str) -> pd.Series:

@@ -56,16 +56,19 @@ True
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from trackkit.control import FilterConfig, ImuMap, run_filter
 from trackkit.errors import InputError
 from trackkit.io.imu import ImuRecording
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: Body-frame float inputs: accelerometer in g and gyro in °/s, nose-up = -gy.
 BODY_IMU = ImuMap(1.0, 1.0, rate_index=4, rate_sign=-1, x_index=0, x_sign=1, z_index=2, z_sign=1)
@@ -100,10 +103,21 @@ DEFINITIONS: dict[str, str] = {
 
 @dataclass(frozen=True)
 class AttitudeResult:
-    """What :func:`attitude` returns: a JSON-ready ``summary`` and the per-sample ``trace``."""
+    """What :func:`attitude` returns: a JSON-ready ``summary`` and the per-sample ``columns``.
+
+    ``trace`` is the same columns as a DataFrame, built on first use (a ``--json`` run needs
+    no pandas, which costs ~0.2 s to import).
+    """
 
     summary: dict[str, Any]
-    trace: pd.DataFrame
+    columns: dict[str, np.ndarray]
+
+    @functools.cached_property
+    def trace(self) -> pd.DataFrame:
+        """The per-sample columns (:data:`DEFINITIONS`) as a DataFrame."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns)
 
 
 # ----------------------------------------------------------------------------- axes
@@ -452,18 +466,16 @@ def attitude(
         idle = rec.idle
     tr = run_filter(rec.t_s, body, imu=BODY_IMU, cfg=cfg, idle=idle)
     norm_ok = np.abs(tr.f_norm_g - 1.0) <= cfg.accel_gate_g
-    trace = pd.DataFrame(
-        {
-            "t_s": rec.t_s,
-            "pitch_deg": tr.pitch_est_deg,
-            "pitch_rate_deg_s": tr.rate_raw_deg_s - tr.bias_deg_s,
-            "gyro_bias_deg_s": tr.bias_deg_s,
-            "accel_pitch_deg": tr.accel_pitch_deg,
-            "f_norm_g": tr.f_norm_g,
-            "norm_gate_ok": norm_ok,
-            "accel_used": tr.accel_used,
-        }
-    )
+    columns = {
+        "t_s": rec.t_s,
+        "pitch_deg": tr.pitch_est_deg,
+        "pitch_rate_deg_s": tr.rate_raw_deg_s - tr.bias_deg_s,
+        "gyro_bias_deg_s": tr.bias_deg_s,
+        "accel_pitch_deg": tr.accel_pitch_deg,
+        "f_norm_g": tr.f_norm_g,
+        "norm_gate_ok": norm_ok,
+        "accel_used": tr.accel_used,
+    }
     n = rec.samples
     steps = np.diff(rec.t_s)
     median = float(np.median(steps)) if len(steps) else float("nan")
@@ -513,14 +525,14 @@ def attitude(
     if auto is not None:
         summary["axes_auto"] = {k: v for k, v in auto.items() if k != "warnings"}
     if reference:
-        ref, info = reference_angle(rec, trace["pitch_rate_deg_s"].to_numpy())
+        ref, info = reference_angle(rec, columns["pitch_rate_deg_s"])
         if ref is None:
             raise InputError(
                 "expected a reference (qw,qx,qy,qz or ref_deg in the column map), found none",
                 param="reference",
                 where=rec.origin,
             )
-        trace["ref_pitch_deg"] = ref
+        columns["ref_pitch_deg"] = ref
         rmse, used = rmse_after_offset(tr.pitch_est_deg, ref, rec.t_s, skip_s)
         if used == 0:
             warn.append(f"no samples at t_s >= skip_s = {skip_s:g} s: no RMSE")
@@ -536,7 +548,7 @@ def attitude(
         )
     summary["warnings"] = warn
     summary["definitions"] = dict(DEFINITIONS)
-    return AttitudeResult(summary, trace)
+    return AttitudeResult(summary, columns)
 
 
 __all__ = [

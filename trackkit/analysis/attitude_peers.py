@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from trackkit.analysis.attitude import rmse_after_offset
 from trackkit.constants import G_M_S2
 
 INSTALL_HINT = "install the optional extra: pip install 'trackkit[peers]' (ahrs, imufusion)"
@@ -138,8 +139,6 @@ def peer_table(
     skip_s: float,
 ) -> list[dict[str, Any]]:
     """Rows ``filter, rmse_deg, max_abs_diff_to_ours_deg`` (RMSE None without a reference)."""
-    from trackkit.analysis.attitude import rmse_after_offset
-
     rows = []
     for name, track in {"trackkit": ours_deg, **tracks}.items():
         rmse = rmse_after_offset(track, ref_deg, t_s, skip_s)[0] if ref_deg is not None else None

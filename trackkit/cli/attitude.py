@@ -90,7 +90,6 @@ def attitude(
     from trackkit.control import FilterConfig
     from trackkit.errors import InputError
     from trackkit.io.imu import load_profile, profile_from_options, read_imu
-    from trackkit.report.attitude import summary_rows, write_attitude
     from trackkit.report.tables import text_table
 
     if tilt_gate is not None and not tilt_gate > 0:
@@ -122,18 +121,22 @@ def attitude(
             from trackkit.analysis.attitude_peers import peer_table, run_peers
 
             tracks, notes = run_peers(rec.t_s, body_inputs(rec, parse_axes(summary["axes"])), tau_s=cfg.tau_s)
-            ref = res.trace["ref_pitch_deg"].to_numpy() if "ref_pitch_deg" in res.trace else None
-            summary["peers"] = peer_table(tracks, res.trace["pitch_deg"].to_numpy(), ref, rec.t_s, skip_s)
+            ref = res.columns.get("ref_pitch_deg")
+            summary["peers"] = peer_table(tracks, res.columns["pitch_deg"], ref, rec.t_s, skip_s)
             summary["warnings"].extend(notes)
         for w in summary["warnings"]:
             typer.echo(f"warning: {path}: {w}", err=True)
         if out is not None:
             target = Path(out) if len(paths) == 1 else Path(out) / Path(path).stem
+            from trackkit.report.attitude import write_attitude  # pandas and matplotlib: only for files
+
             files_written += write_attitude(target, res.trace, summary, tracks)
         summaries.append(summary)
     if json:
         print_json(summaries if len(summaries) > 1 else summaries[0])
         return
+    from trackkit.report.attitude import summary_rows
+
     typer.echo(text_table(summary_rows(summaries)))
     for s in summaries:
         if s.get("peers"):

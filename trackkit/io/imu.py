@@ -54,10 +54,10 @@ import numpy as np
 from trackkit.bundled import bundled_path
 from trackkit.config import Robot, load_robot, nose_up_rate_axis
 from trackkit.constants import G_M_S2
-from trackkit.control import RAW_FIELDS
+from trackkit.control import RAW_FIELDS, is_idle
 from trackkit.errors import InputError
 from trackkit.schema import build, read_toml
-from trackkit.trial import check_time
+from trackkit.timeaxis import check_time
 
 #: Where the bundled profiles live (``<name>.toml``).
 PROFILE_DIR = bundled_path("data", "imu")
@@ -336,8 +336,7 @@ def robot_axes(robot: Robot) -> str:
 
 
 def _robot_log(path: Path, robot: Robot) -> ImuRecording:
-    from trackkit.control import is_idle
-    from trackkit.io.telemetry import read_telemetry
+    from trackkit.io.telemetry import read_telemetry  # (imports pandas)
 
     trial = read_telemetry(path, robot)
     accel = np.column_stack([trial.column(f"a{c}_g") for c in "xyz"])
