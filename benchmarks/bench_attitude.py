@@ -16,10 +16,12 @@ filter, reference, JSON), in two forms:
 Baselines, measured in the same run and interleaved with it (round-robin, so a
 load change on a shared machine hits all of them alike): a fresh
 ``python -c pass`` (interpreter start) and a fresh process that imports pandas
-and runs ``pandas.read_csv`` on the same file (reading alone). Each is run
-``--repeats`` times (default 7, at least 5) after one warm-up; the medians of
-the wall time and of the CPU time (user + system of the child) are printed,
-with the ratios to the read_csv process. The child processes use a bytecode
+and runs ``pandas.read_csv`` on the same file (reading alone; the ratios are to
+it), and one that runs ``numpy.loadtxt`` (the reader's parser for a table of
+plain numbers). Each is run ``--repeats`` times (default 7, at least 5) after
+one warm-up; the medians of the wall time and of the CPU time (user + system of
+the child) are printed, with the ratios to the read_csv process, and the load
+average (on a loaded machine the wall times stretch; the ratios hold). The child processes use a bytecode
 cache in a temporary folder, as an installed package has one.
 
 Also printed: the library path in this process (``read_imu`` + ``attitude``)
@@ -48,7 +50,7 @@ import pandas as pd
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from timing import median_time  # noqa: E402
+from timing import median_times_interleaved  # noqa: E402
 
 from trackkit.analysis.attitude import attitude, parse_axes  # noqa: E402
 from trackkit.config import load_robot  # noqa: E402
@@ -124,18 +126,22 @@ def main() -> None:
 
         baseline()
         res = ours()  # warm-up of both
-        t_base = median_time(baseline, repeats)
-        t_ours = median_time(ours, repeats)
+        lib = median_times_interleaved({"base": baseline, "ours": ours}, repeats)
+        t_base, t_ours = lib["base"], lib["ours"]
 
         # --- fresh processes, interleaved
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         env.update(PYTHONPATH=str(REPO), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pycache"))
         py = sys.executable
         read_code = f"import pandas; pandas.read_csv({str(path)!r}, sep=';', skiprows=2, header=None)"
+        loadtxt_code = (
+            f"import numpy; numpy.loadtxt({str(path)!r}, delimiter=';', skiprows=2, usecols=range(11))"
+        )
         cli = [py, "-m", "trackkit", "attitude", str(path)]
         commands = {
             "python -c pass": [py, "-c", "pass"],
             "pandas.read_csv process": [py, "-c", read_code],
+            "numpy.loadtxt process": [py, "-c", loadtxt_code],
             "CLI --profile repoimu": [*cli, "--profile", "repoimu", "--reference", "--skip-s", "3", "--json"],
             "CLI --map": [
                 *cli, "--map", MAP, "--sep", ";", "--header-rows", "2", "--units", "accel=m/s2,gyro=rad/s",
@@ -154,7 +160,7 @@ def main() -> None:
     ref = "pandas.read_csv process"
     print(f"recording: {n} rows ({args.hours:g} h at {args.rate_hz:g} Hz), {size_mb:.1f} MB")
     print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
-    print(f"\nin this process, median of {repeats}:")
+    print(f"\nin this process, {repeats} interleaved rounds, medians:")
     print(f"  pandas.read_csv (baseline):    {t_base:.3f} s")
     print(f"  read_imu + attitude:           {t_ours:.3f} s   ratio {t_ours / t_base:.2f}")
     print(f"\nfresh processes, {repeats} interleaved rounds, medians (wall / CPU user+sys):")
