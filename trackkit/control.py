@@ -584,7 +584,7 @@ def _fixed_bias_steps(
     if not ok.all():
         a = np.where(ok, a, 1.0)
         y = np.where(ok, y, -0.0)
-    out = []
+    out: list[float] = []
     app = out.append
     for ak, xk, yk in zip(a.tolist(), x.tolist(), y.tolist(), strict=True):
         p = ak * (p + xk) + yk
