@@ -170,6 +170,9 @@ def main() -> None:
             f"CPU {cpu[name]:6.3f} s  ({cpu[name] / cpu[ref]:4.2f}x)"
         )
     for name in ("CLI --profile repoimu", "CLI --map"):
+        if n < 720_000:
+            print(f"  {name}: the {TARGET_S:g} s target is for 720k rows (--hours 1), not {n}")
+            continue
         verdict = "holds" if wall[name] < TARGET_S else "MISSES"
         print(f"  {name}: target < {TARGET_S:g} s {verdict}; aim <= {AIM_S:g} s: {wall[name] <= AIM_S}")
     s = res.summary
