@@ -81,7 +81,7 @@ import numpy as np
 import pandas as pd
 
 from trackkit.config import Propeller, load_protocol, load_robot
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
 from trackkit.io.dyno import (
     HX711_MAX,
     HX711_MIN,
@@ -90,6 +90,7 @@ from trackkit.io.dyno import (
 )
 from trackkit.motor import DCMotor, bollard, fit_motor
 from trackkit.propeller import bollard_point
+from trackkit.ranges import check_fields
 from trackkit.schema import build, read_toml
 from trackkit.trial import Trial, make_trial
 
@@ -110,15 +111,23 @@ class DynoSettings:
     spike_threshold: float = 6.0
     clip_sigma: float = 3.0
 
-    def check(self) -> str | None:
-        values = (self.settle_s, self.tail_s, self.rest_window_s, self.rest_guard_s, self.spin_down_s)
-        if min(values) < 0 or self.rest_window_s <= 0:
-            return "expected non-negative analysis windows and rest_window_s > 0"
+    def __post_init__(self) -> None:
+        check_fields(self, "Session", "analysis")  # the windows (*_s) >= 0: the range table
+        if not self.rest_window_s > 0:
+            raise FieldError(
+                "DynoSettings", "rest_window_s", f"expected a time > 0 s, found {self.rest_window_s}"
+            )
         if self.spike_window < 3 or self.spike_window % 2 == 0:
-            return f"expected an odd spike_window >= 3, found {self.spike_window}"
-        if self.spike_threshold <= 0 or self.clip_sigma <= 0:
-            return "expected positive spike_threshold and clip_sigma"
-        return None
+            raise FieldError(
+                "DynoSettings",
+                "spike_window",
+                f"expected an odd spike_window >= 3, found {self.spike_window}",
+            )
+        for name in ("spike_threshold", "clip_sigma"):
+            if not getattr(self, name) > 0:
+                raise FieldError(
+                    "DynoSettings", name, f"expected a positive number, found {getattr(self, name)}"
+                )
 
 
 # ----------------------------------------------------------------------------- robust stats
@@ -298,7 +307,7 @@ def fit_calibration(
         repeat_g = float(np.median(spread[known])) / abs(slope) if known.any() else 0.0
         span_g = float(masses.max() - masses.min())
         scale_g = max(1.4826 * float(np.median(np.abs(resid_g))), repeat_g, 1e-3 * span_g)
-        for i in np.flatnonzero(np.abs(resid_g) > flag_sigma * scale_g):
+        for i in np.flatnonzero(np.abs(resid_g) > flag_sigma * scale_g).tolist():
             flags[i] = True
             reasons[i] = f"residual {resid_g[i]:+.3g} g > {flag_sigma:g} x robust scale {scale_g:.3g} g"
         noise = np.where(known, spread, scale_g * abs(slope))
@@ -420,8 +429,8 @@ def find_pulses(
     if not on.any():
         return [], source
     edges = np.diff(on.astype(np.int8))
-    starts = list(np.flatnonzero(edges == 1) + 1)
-    ends = list(np.flatnonzero(edges == -1) + 1)
+    starts = (np.flatnonzero(edges == 1) + 1).tolist()
+    ends = (np.flatnonzero(edges == -1) + 1).tolist()
     if on[0]:
         starts.insert(0, 0)
     if on[-1]:
@@ -569,7 +578,7 @@ def analyse_log(
         if s1 <= s0:
             warnings.append(f"pulse {i + 1} at {t_on:.2f} s: shorter than settle_s + tail_s, skipped")
             continue
-        windows = []
+        windows: list[Window | None] = []
         b1 = t_on - settings.rest_guard_s
         b0 = max(b1 - settings.rest_window_s, prev_off + settings.spin_down_s, t[0])
         a0 = t_off + settings.spin_down_s
@@ -590,7 +599,8 @@ def analyse_log(
             slope = (after.value - before.value) / (after.centre_s - before.centre_s)
             baseline = before.value + slope * (seg_t - before.centre_s)
         else:
-            only = before or after
+            only = before if before is not None else after
+            assert only is not None  # a pulse with neither window was skipped above
             baseline = np.full(len(seg_t), only.value)
             warnings.append(f"pulse {i + 1} at {t_on:.2f} s: one rest window only, constant baseline")
         thrust, thrust_sd, n_thrust = robust_mean(load_gf[a:b] - baseline, clip_sigma=clip)
@@ -669,10 +679,8 @@ class RunSpec:
     area_ratio: float = 0.40
     label: str = ""
 
-    def check(self) -> str | None:
-        if self.diameter_mm <= 0:
-            return f"expected diameter_mm > 0, found {self.diameter_mm}"
-        return None
+    def __post_init__(self) -> None:
+        check_fields(self, "Session", "run[]")  # diameter_mm > 0, blades 2-7: the range table
 
 
 #: Accepted spellings in ``[calibration]`` (alias -> key).
@@ -693,10 +701,10 @@ class CalibrationSpec:
     raw: list[float | list[float]] | None = None
     file: str | None = None
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Session", "calibration")
         if (self.file is None) == (self.mass_g is None or self.raw is None):
-            return "expected either mass_g and raw, or file"
-        return None
+            raise FieldError("CalibrationSpec", None, "expected either mass_g and raw, or file")
 
 
 @dataclass(frozen=True)
@@ -712,16 +720,14 @@ class Session:
     analysis: DynoSettings = field(default_factory=DynoSettings)
     source: str = ""
 
-    def check(self) -> str | None:
+    def __post_init__(self) -> None:
+        check_fields(self, "Session")  # counts_per_gram finite: the range table
         if not self.run:
-            return "expected at least one [[run]], found none"
+            raise FieldError("Session", "run", "expected at least one [[run]], found none")
         if (self.counts_per_gram is None) == (self.calibration is None):
-            return "expected exactly one of counts_per_gram and [calibration]"
-        if self.counts_per_gram is not None and (
-            self.counts_per_gram == 0 or not math.isfinite(self.counts_per_gram)
-        ):
-            return f"expected a non-zero counts_per_gram, found {self.counts_per_gram}"
-        return None
+            raise FieldError("Session", None, "expected exactly one of counts_per_gram and [calibration]")
+        if self.counts_per_gram == 0:
+            raise FieldError("Session", "counts_per_gram", "expected a non-zero counts_per_gram, found 0")
 
     @property
     def folder(self) -> Path:
@@ -1024,17 +1030,17 @@ def analyse_file(
         },
         origin=str(path),
     )
-    session = Session(
-        run=[spec],
-        name=path.stem,
-        counts_per_gram=counts_per_gram,
-        protocol=protocol,
-        analysis=settings,
-        source=str(path),
-    )
-    problem = session.check()
-    if problem:
-        raise InputError(f"{path}: {problem}")
+    try:
+        session = Session(
+            run=[spec],
+            name=path.stem,
+            counts_per_gram=counts_per_gram,
+            protocol=protocol,
+            analysis=settings,
+            source=str(path),
+        )
+    except FieldError as exc:
+        raise InputError(f"{path}: {exc.problem}") from None
     return analyse(session, robot=robot)
 
 

@@ -15,7 +15,7 @@ import typing
 from pathlib import Path
 from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
-from trackkit.errors import InputError
+from trackkit.errors import FieldError, InputError
 from trackkit.ranges import check_number
 
 T = TypeVar("T")
@@ -151,7 +151,7 @@ def _convert(tp: Any, value: Any, origin: str, name: str, root: str = "") -> Any
 
 
 def _convert_dataclass(tp: type, value: Any, origin: str, name: str, root: str) -> Any:
-    """A table as the dataclass ``tp``: no unknown keys, every required field, then ``tp.check()``."""
+    """A table as the dataclass ``tp``: no unknown keys, every required field, then its ``__post_init__``."""
     if not isinstance(value, dict):
         raise _fail(origin, name, "a table", value)
     hints = get_type_hints(tp)
@@ -168,13 +168,16 @@ def _convert_dataclass(tp: type, value: Any, origin: str, name: str, root: str) 
         elif fdef.default is dataclasses.MISSING and fdef.default_factory is dataclasses.MISSING:
             expected = _describe(hints[fname])
             raise InputError(f"{origin}: field '{full}': expected {expected}, found it missing")
-    obj = tp(**kwargs)
-    check = getattr(obj, "check", None)
-    if callable(check):
-        problem = check()
-        if problem:
-            raise InputError(f"{origin}: {('field ' + repr(name) + ': ') if name else ''}{problem}")
-    return obj
+    return _construct(tp, kwargs, origin, name)
+
+
+def _construct(tp: Any, kwargs: dict[str, Any], origin: str, name: str) -> Any:
+    """``tp(**kwargs)``; a refusal by its ``__post_init__`` gets the file and the field's full path."""
+    try:
+        return tp(**kwargs)
+    except FieldError as exc:
+        path = _field_name(name, exc.field) if exc.field else name
+        raise InputError(f"{origin}: {f'field {path!r}: ' if path else ''}{exc.problem}") from None
 
 
 def _convert_union(tp: Any, value: Any, origin: str, name: str, root: str) -> Any:
