@@ -104,10 +104,10 @@ def test_gaps_interpolated_or_split(tmp_path):
         w.release()
     short = track_video(tmp_path / "short.mkv", TrackOptions(view="top", px_per_mm=1.5), ROBOT)
     flags = short.trial.data["flag"].to_numpy()
-    assert list(flags[12:15]) == ["interpolated"] * 3 and short.info["segments"] == 1
+    assert list(flags[12:15]) == ["interpolated"] * 3 and short.info.segments == 1
     longg = track_video(tmp_path / "long.mkv", TrackOptions(view="top", px_per_mm=1.5), ROBOT)
     assert (longg.trial.data["flag"].to_numpy()[12:24] == "lost").all()
-    assert longg.info["segments"] == 2 and any("not found" in w for w in longg.info["warnings"])
+    assert longg.info.segments == 2 and any("not found" in w for w in longg.info.warnings)
 
 
 def test_duplicated_frames_warned_and_fps_override(tmp_path):
@@ -136,7 +136,7 @@ def test_bad_options_are_input_errors(tmp_path):
         {"waterline": "sometimes"},
     ):
         with pytest.raises(InputError):
-            TrackOptions(**kw).validate()
+            TrackOptions(**kw)
     bad = tmp_path / "x.mp4"
     bad.write_text("not a video")
     with pytest.raises(InputError, match="expected a video OpenCV can decode"):
