@@ -17,6 +17,7 @@ from trackkit.control import (
     PidConfig,
     filter_step,
     imu_inputs,
+    imu_inputs_array,
     mix,
     run_filter,
     run_firmware,
@@ -155,7 +156,9 @@ def test_pid_and_mixer_follow_the_paper():
     assert fw.step(0.03, level(1.0), base_duty_pct=12.0, pitch_ref_deg=0.0, motors=False).duty_top_pct == 0.0
 
 
-def test_stepwise_and_array_drivers_are_identical():
+@pytest.mark.parametrize("tilt_gate_deg", [8.0, None])
+def test_stepwise_and_array_drivers_are_identical(tilt_gate_deg):
+    # tilt gate off: run_filter takes its fixed-bias recursion between the idle stretches; on: the core
     rng = np.random.default_rng(3)
     n = 3000
     t = np.cumsum(rng.uniform(0.010, 0.020, n))
@@ -168,13 +171,16 @@ def test_stepwise_and_array_drivers_are_identical():
     )
     raw = np.round(raw + rng.normal(0, 200, raw.shape))
     ref = 10.0 * np.sin(2 * np.pi * 0.33 * t)
-    idle = t < 5.0
+    idle = (t < 5.0) | ((t > 12.0) & (t < 13.0))  # a second idle stretch: the bias adapts again
     control = t > 8.0
     limits = np.where(t > 20.0, "exit", "swim")
     base = np.where(t > 10.0, 24.0, 12.0)
     robot = load_robot(overrides={"controller.tilt_gate_deg": 8.0, "controller.ki": 1.0})
-    tr = run_firmware(t, raw, ref, robot, base_duty_pct=base, pitch_control=control, idle=idle, limits=limits)
-    fw = Firmware(robot)
+    tr = run_firmware(
+        t, raw, ref, robot, base_duty_pct=base, pitch_control=control, idle=idle, limits=limits,
+        tilt_gate_deg=tilt_gate_deg,
+    )  # fmt: skip
+    fw = Firmware(robot, tilt_gate_deg=tilt_gate_deg)
     rows = [
         fw.step(
             t[k],
@@ -189,10 +195,27 @@ def test_stepwise_and_array_drivers_are_identical():
     ]
     assert np.array_equal(tr.pitch_est_deg, [r.pitch_est_deg for r in rows])
     assert np.array_equal(tr.accel_used, [r.accel_used for r in rows])
+    assert np.array_equal(tr.bias_deg_s, [r.bias_deg_s for r in rows])
     assert np.array_equal(tr.u, [r.u for r in rows])
     assert np.array_equal(tr.duty_top_pct, [r.duty_top_pct for r in rows])
     assert np.array_equal(tr.duty_bot_pct, [r.duty_bot_pct for r in rows])
     assert 0 < (~tr.accel_used).sum() < n  # both gates were exercised
+
+
+@pytest.mark.parametrize("counts", [True, False])
+def test_array_inputs_equal_the_scalar_inputs_bit_for_bit(counts):
+    # run_filter's vectorised inputs must be the numbers Firmware.step computes, sample by sample
+    rng = np.random.default_rng(7)
+    raw = rng.normal(0.0, 1.5, (4000, 6))
+    if counts:
+        imu, raw = ImuMap(), np.round(raw * 9000.0)
+    else:  # float inputs in g and deg/s, another axis map, column-major like attitude's body inputs
+        imu, raw = ImuMap(1.0, 1.0, rate_index=3, rate_sign=1, x_index=1, x_sign=-1), np.asfortranarray(raw)
+    rate, acc, fnorm = imu_inputs_array(raw, imu)
+    scalar = np.array([imu_inputs(row, imu) for row in raw.tolist()])
+    assert np.array_equal(rate, scalar[:, 0])
+    assert np.array_equal(acc, scalar[:, 1])
+    assert np.array_equal(fnorm, scalar[:, 2])
 
 
 # ----------------------------------------------------------------------------- real pendulum

@@ -56,17 +56,20 @@ True
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from trackkit.control import FilterConfig, ImuMap, run_filter
 from trackkit.errors import InputError
 from trackkit.io.imu import ImuRecording
 from trackkit.results import Result, omit_none
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: Body-frame float inputs: accelerometer in g and gyro in °/s, nose-up = -gy.
 BODY_IMU = ImuMap(1.0, 1.0, rate_index=4, rate_sign=-1, x_index=0, x_sign=1, z_index=2, z_sign=1)
@@ -136,10 +139,21 @@ class AttitudeSummary(Result):
 
 @dataclass(frozen=True)
 class AttitudeResult:
-    """What :func:`attitude` returns: the ``summary`` (JSON keys) and the per-sample ``trace``."""
+    """What :func:`attitude` returns: the ``summary`` (JSON keys) and the per-sample ``columns``.
+
+    ``trace`` is the same columns as a DataFrame, built on first use (a ``--json`` run needs
+    no pandas, which costs ~0.2 s to import).
+    """
 
     summary: AttitudeSummary
-    trace: pd.DataFrame
+    columns: dict[str, np.ndarray]
+
+    @functools.cached_property
+    def trace(self) -> pd.DataFrame:
+        """The per-sample columns (:data:`DEFINITIONS`) as a DataFrame."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns)
 
 
 # ----------------------------------------------------------------------------- axes
@@ -209,7 +223,7 @@ def body_inputs(rec: ImuRecording, m: np.ndarray) -> np.ndarray:
     ``m`` is a signed permutation, so each body channel is one sensor channel
     with its sign (no matrix product over the samples).
     """
-    out = np.empty((rec.samples, 6))
+    out = np.empty((rec.samples, 6), order="F")  # column-contiguous: the filter reads it by channel
     for row in range(3):
         j = int(np.argmax(np.abs(m[row])))
         sign = float(m[row, j])
@@ -218,20 +232,38 @@ def body_inputs(rec: ImuRecording, m: np.ndarray) -> np.ndarray:
     return out
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """``a · b`` of two 1-D arrays without BLAS.
+
+    ``a @ b`` (and ``np.dot``, ``np.vdot``) on long vectors go through the threaded BLAS,
+    whose threads spin for tens of ms per call on a loaded machine; ``einsum`` sums in
+    NumPy's own loop (0.2 ms for 720k samples).
+
+    Examples
+    --------
+    >>> _dot(np.array([1.0, 2.0]), np.array([3.0, 4.0]))
+    11.0
+    """
+    return float(np.einsum("i,i->", a, b))
+
+
 def _detrended_corr(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> float:
-    """Pearson correlation of ``a`` and ``b`` after removing a straight line in ``t`` from each."""
+    """Pearson correlation of ``a`` and ``b`` after removing a straight line in ``t`` from each.
+
+    Dot products are :func:`_dot`.
+    """
     if len(t) < 3:
         return 0.0
     tc = t - t.mean()
-    tt = float(tc @ tc)
+    tt = _dot(tc, tc)
     if tt <= 0:
         return 0.0
     ra = a - a.mean()
-    ra -= tc * (float(tc @ ra) / tt)
+    ra -= tc * (_dot(tc, ra) / tt)
     rb = b - b.mean()
-    rb -= tc * (float(tc @ rb) / tt)
-    den = math.sqrt(float(ra @ ra) * float(rb @ rb))
-    return float(ra @ rb / den) if den > 0 else 0.0
+    rb -= tc * (_dot(tc, rb) / tt)
+    den = math.sqrt(_dot(ra, ra) * _dot(rb, rb))
+    return _dot(ra, rb) / den if den > 0 else 0.0
 
 
 def pitch_agreement(t_s: np.ndarray, rate_deg_s: np.ndarray, accel_pitch_deg: np.ndarray) -> float:
@@ -243,7 +275,9 @@ def pitch_agreement(t_s: np.ndarray, rate_deg_s: np.ndarray, accel_pitch_deg: np
     dt = np.empty_like(t_s)
     dt[0] = 0.0
     np.subtract(t_s[1:], t_s[:-1], out=dt[1:])
-    acc = np.degrees(np.unwrap(np.radians(accel_pitch_deg)))
+    acc = np.asarray(accel_pitch_deg, dtype=float)
+    if len(acc) > 1 and np.abs(np.diff(acc)).max() >= 180.0:  # unwrap only changes such jumps
+        acc = np.unwrap(acc, period=360.0)
     return _detrended_corr(np.cumsum(rate_deg_s * dt), acc, t_s)
 
 
@@ -322,7 +356,7 @@ def reference_angle(
     """The truth angle of a recording (see the module docstring), or None without one."""
     if rec.reference_quat_wxyz is not None:
         q = rec.reference_quat_wxyz
-        norms = np.linalg.norm(q, axis=1)
+        norms = quaternion_norms(q)
         if not (norms > 0.5).all():
             row = int(np.argmax(~(norms > 0.5)))
             raise InputError(
@@ -330,11 +364,11 @@ def reference_angle(
                 f"found |q| = {norms[row]:.3g} at data row {row + 1}"
             )
         rv = rotation_vectors(q)
-        c = rv - rv.mean(axis=0)
-        cov = np.array([[float(c[:, i] @ c[:, j]) for j in range(3)] for i in range(3)])
+        c = [rv[:, i] - rv[:, i].mean() for i in range(3)]
+        cov = np.array([[_dot(c[i], c[j]) for j in range(3)] for i in range(3)])
         eig, vec = np.linalg.eigh(cov)  # the principal axis: first right-singular vector of c
         axis = vec[:, -1] * (1.0 if vec[np.argmax(np.abs(vec[:, -1])), -1] > 0 else -1.0)
-        angle = np.degrees(rv @ axis)
+        angle = np.degrees(rv[:, 0] * axis[0] + rv[:, 1] * axis[1] + rv[:, 2] * axis[2])
         info: dict[str, Any] = {
             "kind": "quaternion",
             "principal_axis": [round(float(v), 6) for v in axis],
@@ -365,13 +399,30 @@ def rotation_vectors(q_wxyz: np.ndarray) -> np.ndarray:
     [[0.0, 0.0, 0.3]]
     """
     q = np.asarray(q_wxyz, dtype=float)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    q = np.where(q[:, :1] < 0, -q, q)
-    v = q[:, 1:]
-    s = np.sqrt(np.einsum("ij,ij->i", v, v))
-    angle = 2.0 * np.arctan2(s, q[:, 0])
+    w, x, y, z = (q[:, i] for i in range(4))  # column by column: no (N, 4) temporaries
+    norm = quaternion_norms(q)
+    norm = np.where(w < 0, -norm, norm)  # q and -q are one rotation: take the one with w >= 0
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    s = np.sqrt(x * x + y * y + z * z)
+    angle = 2.0 * np.arctan2(s, w)
     scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
-    return v * scale[:, None]
+    out = np.empty((len(q), 3), order="F")
+    for k, v in enumerate((x, y, z)):
+        np.multiply(v, scale, out=out[:, k])
+    return out
+
+
+def quaternion_norms(q_wxyz: np.ndarray) -> np.ndarray:
+    """``|q|`` of each quaternion (rows W, X, Y, Z).
+
+    Examples
+    --------
+    >>> quaternion_norms(np.array([[1.0, 2.0, 2.0, 4.0]])).tolist()
+    [5.0]
+    """
+    q = np.asarray(q_wxyz, dtype=float)
+    w, x, y, z = (q[:, i] for i in range(4))
+    return np.sqrt(w * w + x * x + y * y + z * z)
 
 
 def rmse_after_offset(
@@ -449,18 +500,16 @@ def attitude(
     idle: np.ndarray | None = rec.t_s < idle_s if idle_s is not None else rec.idle
     tr = run_filter(rec.t_s, body, imu=BODY_IMU, cfg=cfg, idle=idle)
     norm_ok = np.abs(tr.f_norm_g - 1.0) <= cfg.accel_gate_g
-    trace = pd.DataFrame(
-        {
-            "t_s": rec.t_s,
-            "pitch_deg": tr.pitch_est_deg,
-            "pitch_rate_deg_s": tr.rate_raw_deg_s - tr.bias_deg_s,
-            "gyro_bias_deg_s": tr.bias_deg_s,
-            "accel_pitch_deg": tr.accel_pitch_deg,
-            "f_norm_g": tr.f_norm_g,
-            "norm_gate_ok": norm_ok,
-            "accel_used": tr.accel_used,
-        }
-    )
+    columns = {
+        "t_s": rec.t_s,
+        "pitch_deg": tr.pitch_est_deg,
+        "pitch_rate_deg_s": tr.rate_raw_deg_s - tr.bias_deg_s,
+        "gyro_bias_deg_s": tr.bias_deg_s,
+        "accel_pitch_deg": tr.accel_pitch_deg,
+        "f_norm_g": tr.f_norm_g,
+        "norm_gate_ok": norm_ok,
+        "accel_used": tr.accel_used,
+    }
     n = rec.samples
     steps = np.diff(rec.t_s)
     median = float(np.median(steps)) if len(steps) else float("nan")
@@ -510,14 +559,14 @@ def attitude(
     if auto is not None:
         summary["axes_auto"] = {k: v for k, v in auto.items() if k != "warnings"}
     if reference:
-        ref, info = reference_angle(rec, trace["pitch_rate_deg_s"].to_numpy())
+        ref, info = reference_angle(rec, columns["pitch_rate_deg_s"])
         if ref is None:
             raise InputError(
                 "expected a reference (qw,qx,qy,qz or ref_deg in the column map), found none",
                 param="reference",
                 where=rec.origin,
             )
-        trace["ref_pitch_deg"] = ref
+        columns["ref_pitch_deg"] = ref
         rmse, used = rmse_after_offset(tr.pitch_est_deg, ref, rec.t_s, skip_s)
         if used == 0:
             warn.append(f"no samples at t_s >= skip_s = {skip_s:g} s: no RMSE")
@@ -531,7 +580,7 @@ def attitude(
                 "reference": info,
             }
         )
-    return AttitudeResult(AttitudeSummary(**summary, warnings=tuple(warn)), trace)
+    return AttitudeResult(AttitudeSummary(**summary, warnings=tuple(warn)), columns)
 
 
 __all__ = [
@@ -546,6 +595,7 @@ __all__ = [
     "parse_axes",
     "pitch_agreement",
     "propose_axes",
+    "quaternion_norms",
     "reference_angle",
     "rmse_after_offset",
     "rotation_vectors",
