@@ -137,10 +137,10 @@ def median_background(
             med = 0.5 * (lo.astype(np.float32) + hi)
         else:
             stack = np.stack([frames[i] for i in idx])
-            lo, hi = int(mid), int(np.ceil(mid))
-            part = np.partition(stack, sorted({rank, lo, hi}), axis=0)
+            k_lo, k_hi = int(mid), int(np.ceil(mid))
+            part = np.partition(stack, sorted({rank, k_lo, k_hi}), axis=0)
             shifted = part[rank].astype(np.float32)
-            med = 0.5 * (part[lo].astype(np.float32) + part[hi])
+            med = 0.5 * (part[k_lo].astype(np.float32) + part[k_hi])
         # the shifted statistic only where a target darkened (brightened) the median: elsewhere it
         # would only add a noise bias and make a jittering edge look like a target
         return np.where(np.abs(shifted - med) > SHIFT_MIN_GREY, shifted, med).astype(np.float32)

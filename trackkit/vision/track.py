@@ -228,7 +228,7 @@ def parse_roi(text: str | None) -> tuple[int, int, int, int] | None:
         vals = ()
     if len(vals) != 4:
         raise InputError(f"roi: expected four numbers X0,Y0,X1,Y1, found {text!r}")
-    return vals  # type: ignore[return-value]
+    return vals
 
 
 @dataclass(frozen=True)
@@ -589,14 +589,14 @@ class _Detector:
     def detect(self, gray: np.ndarray, keep: int = 12) -> list[Candidate]:
         """Candidates (at reduced resolution, in full-resolution pixels), largest first."""
         small = self._small(gray)
-        M = (self._diff(small) > self.threshold).astype(np.uint8)
+        M: np.ndarray = (self._diff(small) > self.threshold).astype(np.uint8)
         if self.kernel is not None:
-            M = cv2.morphologyEx(M, cv2.MORPH_OPEN, self.kernel)
+            M = np.asarray(cv2.morphologyEx(M, cv2.MORPH_OPEN, self.kernel))
         n, _, stats, cents = cv2.connectedComponentsWithStats(M, connectivity=8)
         f = self.f
         x0, y0 = self.roi[0], self.roi[1]
         out = []
-        order = np.argsort(-stats[1:, 4])[:keep] + 1 if n > 1 else []
+        order: list[int] = (np.argsort(-stats[1:, 4])[:keep] + 1).tolist() if n > 1 else []
         for lab in order:
             area = float(stats[lab, 4]) * f * f
             if area < 6:
