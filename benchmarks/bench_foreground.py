@@ -99,15 +99,9 @@ GROUPS = ("clean", "flow", "flicker", "split", "patches", "slow")
 
 def track_once(scene, robot, polarity: str | None) -> tuple[np.ndarray, np.ndarray]:
     """Position errors (px, NaN without a position) and flags of one rendered scene."""
-    from trackkit.vision.track import TrackOptions, track_video
+    from trackkit.vision.track import track_video
 
-    opts = TrackOptions(
-        view=scene.view,
-        px_per_mm=scene.px_per_mm,
-        waterline=scene.waterline_px if scene.view == "side" else "none",
-        fps=scene.fps,
-        **({"polarity": polarity} if polarity else {}),
-    )
+    opts = scene.track_options(**({"polarity": polarity} if polarity else {}))
     try:
         data = track_video(scene.path, opts, robot).trial.data
     except Exception as exc:  # a failed run has no position in any frame

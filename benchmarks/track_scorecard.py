@@ -141,14 +141,9 @@ def track_scene(scene: Scene, path: Path, robot: Robot) -> tuple[pd.DataFrame, d
 
     Returns the per-frame table (at least ``frame, x_px, y_px, flag``) and the metrics.
     """
-    from trackkit.vision.track import TrackOptions, track_video
+    from trackkit.vision.track import track_video
 
-    opts = TrackOptions(
-        view=scene.view,
-        px_per_mm=scene.px_per_mm,
-        waterline=scene.waterline_px if scene.view == "side" else "none",
-        fps=scene.fps,
-    )
+    opts = scene.track_options()
     result = track_video(path, opts, robot)
     return result.trial.data, dict(result.metrics)
 

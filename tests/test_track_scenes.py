@@ -15,7 +15,7 @@ import pytest
 from trackkit.config import load_robot
 from trackkit.errors import InputError
 from trackkit.vision.scenes import render_scene, scene_set
-from trackkit.vision.track import TrackOptions, track_video
+from trackkit.vision.track import track_video
 
 ROBOT = load_robot()
 N_SCENES = 30
@@ -27,12 +27,7 @@ def outcomes(tmp_path_factory):
     rows = []
     for scene in scene_set(N_SCENES, 100, n_frames=16, max_size=(256, 192)):
         scene = render_scene(scene, tmp / f"scene_{scene.seed}{scene.suffix}", ROBOT)
-        opts = TrackOptions(
-            view=scene.view,
-            px_per_mm=scene.px_per_mm,
-            waterline=scene.waterline_px if scene.view == "side" else "none",
-            fps=scene.fps,
-        )
+        opts = scene.track_options()
         try:
             result = track_video(scene.path, opts, ROBOT)
         except InputError as err:  # nothing at all to track: a one-line error, not a wrong answer

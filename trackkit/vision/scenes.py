@@ -277,6 +277,26 @@ class Scene:
             np.hypot(np.diff(self.truth["x_mm"].to_numpy(float)), np.diff(v)).sum() / self.body_length_mm
         )
 
+    def track_options(self, **overrides):
+        """The :class:`~trackkit.vision.track.TrackOptions` a user who knows the scene would give:
+        its view, scale, water line (side view) and frame rate, plus ``overrides``.
+
+        Examples
+        --------
+        >>> sc = random_scene(3, "top", 4, max_size=(160, 120))
+        >>> sc.track_options(polarity="dark").waterline, sc.track_options().fps == sc.fps
+        ('none', True)
+        """
+        from trackkit.vision.track import TrackOptions  # the tracker is the layer above the scenes
+
+        return TrackOptions(
+            view=self.view,
+            px_per_mm=self.px_per_mm,
+            waterline=self.waterline_px if self.view == "side" and self.waterline_px is not None else "none",
+            fps=self.fps,
+            **overrides,
+        )
+
     def describe(self) -> dict:
         """Everything drawn, as a flat JSON-able dict."""
         return {

@@ -119,12 +119,7 @@ class VideoSource:
                 n += 1
                 yield k, gray
         finally:
-            ring.stop()
-            proc.join(timeout=5.0)
-            if proc.is_alive():
-                proc.terminate()
-                proc.join()
-            ring.release(unlink=True)
+            _stop_decoder(ring, proc)
         if ring.error:
             raise InputError(f"{self.path}: expected a decodable video, found a decoder error ({ring.error})")
         self.frames_read = n
@@ -204,15 +199,19 @@ def prefetch(path: str | Path, *, start: int = 0, end: int | None = None) -> boo
     return True
 
 
+def _stop_decoder(ring: _Ring, proc) -> None:
+    """Stop a decoder process (terminated after 5 s) and unlink its ring's shared memory."""
+    ring.stop()
+    proc.join(timeout=5.0)
+    if proc.is_alive():
+        proc.terminate()
+        proc.join()
+    ring.release(unlink=True)
+
+
 def _stop_prefetched() -> None:
     while _PREFETCHED:
-        ring, proc = _PREFETCHED.popitem()[1]
-        ring.stop()
-        proc.join(timeout=5.0)
-        if proc.is_alive():
-            proc.terminate()
-            proc.join()
-        ring.release(unlink=True)
+        _stop_decoder(*_PREFETCHED.popitem()[1])
 
 
 def _slots(width: int, height: int, nbytes: int, most: int) -> int:
