@@ -22,21 +22,18 @@ import cv2
 import numpy as np
 
 from trackkit.config import Robot
+from trackkit.vision.silhouette import BoundedCache, shape_key, silhouette_mm
 
 #: Sub-pixel bits of the polygon vertices given to cv2.fillPoly (a 1/16 px grid).
 _SHIFT = 4
 
-_POLYS: dict[tuple[str, str], tuple[np.ndarray, ...]] = {}
+_POLYS = BoundedCache()
+
 
 
 def silhouette_polygons(robot: Robot, view: str) -> tuple[np.ndarray, ...]:
     """The silhouette's polygons in the body frame, mm (cached per robot and view)."""
-    from trackkit.vision.silhouette import silhouette_mm
-
-    key = (repr((robot.hull, robot.thrusters, robot.propeller, robot.rudder)), view)
-    if key not in _POLYS:
-        _POLYS[key] = tuple(silhouette_mm(robot, view))
-    return _POLYS[key]
+    return _POLYS.get((shape_key(robot), view), lambda: tuple(silhouette_mm(robot, view)))
 
 
 def _posed(

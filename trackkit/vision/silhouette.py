@@ -23,7 +23,10 @@ is what the tracker subtracts from the segmented region's centroid.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -162,7 +165,44 @@ def raster_moments(polys: list[np.ndarray], px_per_mm: float = 20.0) -> Moments:
     )
 
 
-_CACHE: dict[tuple, Moments] = {}
+def shape_key(robot: Robot) -> tuple:
+    """What the silhouette depends on: the robot's hull, thrusters, propeller and rudder.
+
+    They are frozen dataclasses, so the key is hashed by value (no ``repr``).
+
+    >>> from trackkit.config import load_robot
+    >>> shape_key(load_robot()) == shape_key(load_robot())
+    True
+    """
+    return (robot.hull, robot.thrusters, robot.propeller, robot.rudder)
+
+
+class BoundedCache:
+    """A least-recently-used cache of at most ``maxsize`` entries (the shape caches of vision/).
+
+    >>> c = BoundedCache(2)
+    >>> [c.get(k, lambda: k * 10) for k in (1, 2, 1, 3)]
+    [10, 20, 10, 30]
+    >>> sorted(c._items)   # 2 was the least recently used
+    [1, 3]
+    """
+
+    def __init__(self, maxsize: int = 32) -> None:
+        self.maxsize = maxsize
+        self._items: OrderedDict[Hashable, Any] = OrderedDict()
+
+    def get(self, key: Hashable, make: Callable[[], Any]) -> Any:
+        """The cached value for ``key``, made by ``make()`` the first time."""
+        if key in self._items:
+            self._items.move_to_end(key)
+            return self._items[key]
+        value = self._items[key] = make()
+        if len(self._items) > self.maxsize:
+            self._items.popitem(last=False)
+        return value
+
+
+_MOMENTS = BoundedCache()
 
 
 def silhouette_moments(robot: Robot, view: str, *, rudder_deg: float = 0.0) -> Moments:
@@ -175,14 +215,7 @@ def silhouette_moments(robot: Robot, view: str, *, rudder_deg: float = 0.0) -> M
     >>> bool(m.centroid_mm[0] < 0), bool(m.skew_x_mm3 < 0)   # appendages pull the centroid aft
     (True, True)
     """
-    key = (
-        repr(robot.hull),
-        repr(robot.thrusters),
-        repr(robot.propeller),
-        repr(robot.rudder),
-        view,
-        rudder_deg,
+    return _MOMENTS.get(
+        (shape_key(robot), view, rudder_deg),
+        lambda: raster_moments(silhouette_mm(robot, view, rudder_deg=rudder_deg), px_per_mm=10.0),
     )
-    if key not in _CACHE:
-        _CACHE[key] = raster_moments(silhouette_mm(robot, view, rudder_deg=rudder_deg), px_per_mm=10.0)
-    return _CACHE[key]

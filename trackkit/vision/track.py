@@ -97,7 +97,7 @@ from trackkit.vision.segment import (
 )
 from trackkit.vision.sequence import open_source
 from trackkit.vision.shape import footprint, silhouette_polygons
-from trackkit.vision.silhouette import silhouette_moments
+from trackkit.vision.silhouette import BoundedCache, shape_key, silhouette_moments
 
 VIEWS = ("side", "top")
 #: In large frames a confirmed lone target is followed in a window around its prediction; the
@@ -331,7 +331,7 @@ class SilhouetteOffset:
         return ShapeModel(self.area_px2, self.lambda1_px2, self.lambda2_px2)
 
 
-_OFFSETS: dict[tuple, SilhouetteOffset] = {}
+_OFFSETS = BoundedCache()
 
 
 def silhouette_offset(robot: Robot, view: str, px_per_mm: float, *, open_px: int = 3) -> SilhouetteOffset:
@@ -347,17 +347,15 @@ def silhouette_offset(robot: Robot, view: str, px_per_mm: float, *, open_px: int
     >>> round(off.forward_px, 1), off.skew_sign
     (-4.9, -1.0)
     """
-    key = (
-        repr(robot.hull),
-        repr(robot.thrusters),
-        repr(robot.propeller),
-        repr(robot.rudder),
-        view,
-        round(px_per_mm, 6),
-        open_px,
+    # the same robot, view and scale: measured once per process (a bounded cache)
+    return _OFFSETS.get(
+        (shape_key(robot), view, round(px_per_mm, 6), open_px),
+        lambda: _measure_offset(robot, view, px_per_mm, open_px),
     )
-    if key in _OFFSETS:  # the same robot, view and scale: measured once per process
-        return _OFFSETS[key]
+
+
+def _measure_offset(robot: Robot, view: str, px_per_mm: float, open_px: int) -> SilhouetteOffset:
+    """The measurement behind :func:`silhouette_offset` (uncached)."""
     fw, up, lam, lam2, area, sk = [], [], [], [], [], []
     for i, ang in enumerate(np.linspace(0.0, 315.0, 8) + 7.0):
         dx, dy = 0.37 * (i % 3), 0.29 * (i % 4)
@@ -384,7 +382,6 @@ def silhouette_offset(robot: Robot, view: str, px_per_mm: float, *, open_px: int
         float(np.mean(area)),
         float(np.mean(lam2)),
     )
-    _OFFSETS[key] = off
     return off
 
 
