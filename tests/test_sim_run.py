@@ -151,14 +151,26 @@ def test_cli_sweep_table(tmp_path):
     ],
 )
 def test_cli_bad_input_is_one_line_exit_2_no_output(tmp_path, args, message):
+    """In-process; the next test takes the same path through a real process."""
     out = tmp_path / "out"
     extra = [] if "--render" in args else ["--out", str(out)]
+    result = runner.invoke(app, ["sim", *args, *extra])
+    assert result.exit_code == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in result.stderr
+    assert not out.exists()
+
+
+def test_cli_bad_input_in_a_real_process(tmp_path):
+    out = tmp_path / "out"
     proc = subprocess.run(
-        [sys.executable, "-m", "trackkit", "sim", *args, *extra], capture_output=True, text=True, timeout=60
-    )
+        [sys.executable, "-m", "trackkit", "sim", "nope", "--out", str(out)],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
+    assert len(lines) == 1 and "expected a file or a bundled name" in lines[0]
+    assert "Traceback" not in proc.stderr
     assert not out.exists()
 
 
