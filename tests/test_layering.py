@@ -265,11 +265,7 @@ def test_no_import_cycles(with_type_checking: bool) -> None:
 
 #: Library modules whose errors still name command-line options: the tracker's, which
 #: its owners are rewording this session (drop a file here once its errors name parameters).
-FLAG_WORDING_PENDING = {
-    "trackkit/vision/calibrate.py",
-    "trackkit/vision/sequence.py",
-    "trackkit/vision/source.py",
-}
+FLAG_WORDING_PENDING: set[str] = set()
 _FLAG = re.compile(r"(?<![\w-])--[a-z][a-z-]*")
 
 

@@ -275,7 +275,7 @@ def test_image_sequence_tracks_like_the_video(tmp_path, ball):
         cv2.imwrite(str(tmp_path / f"img_{i:04d}.png"), f)
     assert is_image_sequence(tmp_path / "img_%04d.png") and is_image_sequence(tmp_path / "*.png")
     assert sequence_files(tmp_path / "img_%04d.png") == sequence_files(str(tmp_path / "*.png"))
-    with pytest.raises(InputError, match="expected --fps for an image sequence"):
+    with pytest.raises(InputError, match="fps: expected a frame rate for an image sequence"):
         ImageSequence(tmp_path / "*.png")
     opts = TrackOptions(view="side", target="blob", waterline="none", fps=100.0)
     a = track_video(tmp_path / "img_%04d.png", opts, ROBOT).trial.data

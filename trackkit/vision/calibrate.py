@@ -32,7 +32,7 @@ def read_calibration(path: str | Path) -> float:
     """
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"--calib {path}: expected a calibration file, found nothing there")
+        raise InputError("expected a calibration file, found nothing there", param="calib", where=str(path))
     if path.suffix.lower() == ".json":
         try:
             data = json.loads(path.read_text(encoding="utf-8"))

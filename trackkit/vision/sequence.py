@@ -80,11 +80,15 @@ class ImageSequence:
         self.path = Path(pattern)
         self.files = sequence_files(pattern)
         if fps is None:
-            raise InputError(f"{pattern}: expected --fps for an image sequence, found none (no container)")
+            raise InputError(
+                "expected a frame rate for an image sequence, found none (no container)",
+                param="fps",
+                where=str(pattern),
+            )
         if not fps > 0:
-            raise InputError(f"--fps: expected a positive frame rate, found {fps}")
+            raise InputError(f"expected a positive frame rate, found {fps}", param="fps")
         if start < 0 or (end is not None and end <= start):
-            raise InputError(f"--start/--end: expected 0 <= start < end, found {start}, {end}")
+            raise InputError(f"expected 0 <= start < end, found {start}, {end}", param="start")
         first = self._read(0)
         self.height, self.width = first.shape
         self.fps, self.fps_from = float(fps), "--fps"

@@ -82,13 +82,17 @@ class VideoSource:
             self.path, self.cv_path
         )
         if fps is not None and not fps > 0:
-            raise InputError(f"--fps: expected a positive frame rate, found {fps}")
+            raise InputError(f"expected a positive frame rate, found {fps}", param="fps")
         if fps is None and not self.container_fps > 0:
-            raise InputError(f"{self.path}: expected a frame rate in the container, found none (give --fps)")
+            raise InputError(
+                "expected a frame rate in the container, found none (give the frame rate)",
+                param="fps",
+                where=str(self.path),
+            )
         self.fps = float(fps) if fps is not None else self.container_fps
         self.fps_from = "--fps" if fps is not None else "container"
         if start < 0 or (end is not None and end <= start):
-            raise InputError(f"--start/--end: expected 0 <= start < end, found {start}, {end}")
+            raise InputError(f"expected 0 <= start < end, found {start}, {end}", param="start")
         self.start, self.end = start, end
         self.warnings: list[str] = []
         self.frames_read = 0
