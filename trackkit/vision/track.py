@@ -945,7 +945,10 @@ class Tracker:
             if sample is None:
                 sample = sample_frames(path, fps=opt.fps, known=dict(buf)) or [g for _, g in buf]
             B = median_background(sample)
-            side_background = lambda pol: median_background(sample, polarity=pol)  # noqa: E731
+            # each side's statistic once: the chosen polarity's and the fit's other side
+            side_background = functools.lru_cache(maxsize=2)(
+                lambda pol: median_background(sample, polarity=pol)
+            )
         wl_rejected = False
         wl: float | None
         if opt.waterline == "none" or opt.view == "top":
