@@ -74,6 +74,7 @@ from trackkit.vision.foreground import (
     signed_contrast,
 )
 from trackkit.vision.quality import (
+    POOR_FIT,
     SCORE_MIN,
     SIGMA_BLOB,
     SIGMA_ROBOT,
@@ -1377,6 +1378,10 @@ def _finish(
         sigma = SIGMA_BLOB
     fit_score = np.where(found, shape_scores(area_a, lam1_a, lam2_a, model, sigma), np.nan)
     fits = found & (fit_score >= SCORE_MIN)
+    if opt.target == "robot" and found.any() and float(np.nanmedian(fit_score)) < POOR_FIT:
+        # the run as a whole does not look like the robot (the verdict's "poor silhouette fit"):
+        # the few detections that happen to fit are clutter, never ok frames
+        fits[:] = False
     fi = np.flatnonzero(fits)
     jumps = jump_outliers(frames[fi], df["cx"].to_numpy(float)[fi], df["cy"].to_numpy(float)[fi], body_px)
     fits[fi[jumps]] = False
