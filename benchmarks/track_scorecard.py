@@ -9,7 +9,9 @@ frame by frame with the exact ground truth (the body reference point, px).
 
 Per scene: the median and 95th percentile of the position error over the frames
 that have a position, the frames without one, the **wrong-lock frames flagged
-ok** (error > half a body length and flag ``ok``), and the leap / swim metrics
+ok** (error > half a body length and flag ``ok``: the issue's count), beside it the stricter
+**near-lock frames flagged ok** (error > a tenth of a body length and > 5 px, flag ``ok``: a lock
+on the robot's own shadow or a reflection that the half-length rule misses), and the leap / swim metrics
 against the #5 tolerances (tests/test_track_video.py: leap height ±0.03 BL, leap
 length ±0.05 BL, exit speed ±3 %, exit angle ±2°, max speed ±2 %; top view: max
 speed ±2 %, max turn rate ±3 % (turns only), mean speed ±2 %). A metric the
@@ -35,8 +37,8 @@ rendered videos and truth files there too (to replay a failing scene with
 brick walls, a board that flips the target's polarity, flicker, a person walking
 behind, similar balls), tracked with ``--target blob --view side --waterline none
 --fps F``: the truth is the target's centroid, a **wrong-lock frame** is one more
-than two target diameters off and flagged ok, and the per-nuisance table bins the
-blob nuisances (:data:`BLOB_BINS`); no metric is checked.
+than two target diameters off and flagged ok (a near-lock frame: half a diameter), and the
+per-nuisance table bins the blob nuisances (:data:`BLOB_BINS`); no metric is checked.
 
 ``--renderer shaded`` draws the same seeds' robot motions with the independent renderer
 :mod:`trackkit.vision.render_shaded` (a shaded 3D hull, spinning propellers, a wavy water
@@ -345,12 +347,20 @@ def _metric_checks(scene: Scene | BlobScene | ShadedScene, measured: dict) -> di
     return {} if isinstance(scene, BlobScene) else metric_checks(scene, measured)
 
 
-def _scene_summary(row: dict, wrong_px: float) -> dict:
-    """Per-scene numbers; a frame more than ``wrong_px`` off and flagged ok is a wrong lock."""
+#: A frame flagged ok further off than this many px is a near lock whatever its scale (beside
+#: the scale-relative limit: at 0.7 px/mm a tenth of a body length is only 4.6 px).
+NEAR_LOCK_MIN_PX = 5.0
+
+
+def _scene_summary(row: dict, wrong_px: float, near_px: float = math.inf) -> dict:
+    """Per-scene numbers; a frame more than ``wrong_px`` off and flagged ok is a wrong lock, one
+    more than ``near_px`` off (and more than :data:`NEAR_LOCK_MIN_PX`) and flagged ok a near lock
+    (the stricter count: a lock on the robot's shadow or a reflection nearer than ``wrong_px``)."""
     err = np.asarray(row["errors_px"], float)
     flags = np.asarray(row["flags"])
     fin = np.isfinite(err)
     wrong_ok = int(np.sum(fin & (err > wrong_px) & (flags == "ok")))
+    near_ok = int(np.sum(fin & (err > max(near_px, NEAR_LOCK_MIN_PX)) & (flags == "ok")))
     mets = row["metrics"]
     return {
         "median_px": float(np.median(err[fin])) if fin.any() else math.nan,
@@ -359,6 +369,7 @@ def _scene_summary(row: dict, wrong_px: float) -> dict:
         "frames_without_position": int(np.sum(~fin)),
         "frames_ok": int(np.sum(flags == "ok")),
         "wrong_lock_ok_frames": wrong_ok,
+        "near_lock_ok_frames": near_ok,
         "metrics_ok": int(sum(m["ok"] for m in mets.values())),
         "metrics_checked": int(len(mets)),
         "meets_position_targets": bool(fin.all() and np.median(err) <= 0.5 and np.percentile(err, 95) <= 1.5),
@@ -378,8 +389,8 @@ def tables(rows: list[dict], bins_by_name: dict | None = None) -> tuple[dict, st
             f"### {name}",
             "",
             "| bin | scenes | median px | p95 px | worst scene (median px) | wrong-lock ok frames "
-            "| frames without position | metrics within tol. |",
-            "|---|---|---|---|---|---|---|---|",
+            "| near-lock ok | frames without position | metrics within tol. |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         out[name] = []
         for label, pred in bins:
@@ -400,6 +411,7 @@ def tables(rows: list[dict], bins_by_name: dict | None = None) -> tuple[dict, st
                 "worst_view": worst.get("view"),
                 "worst_median_px": worst["s"]["median_px"],
                 "wrong_lock_ok_frames": sum(r["s"]["wrong_lock_ok_frames"] for r in sel),
+                "near_lock_ok_frames": sum(r["s"]["near_lock_ok_frames"] for r in sel),
                 "frames": int(len(err)),
                 "frames_without_position": int(np.sum(~np.isfinite(err))),
                 "metrics_ok": sum(r["s"]["metrics_ok"] for r in sel),
@@ -409,7 +421,7 @@ def tables(rows: list[dict], bins_by_name: dict | None = None) -> tuple[dict, st
             lines.append(
                 f"| {label} | {rec['scenes']} | {_fmt(rec['median_px'])} | {_fmt(rec['p95_px'])} "
                 f"| {rec['worst_seed']} {rec['worst_view'] or ''} ({_fmt(rec['worst_median_px'])}) "
-                f"| {rec['wrong_lock_ok_frames']} / {rec['frames']} "
+                f"| {rec['wrong_lock_ok_frames']} / {rec['frames']} | {rec['near_lock_ok_frames']} "
                 f"| {rec['frames_without_position']} | {rec['metrics_ok']} / {rec['metrics_checked']} |"
             )
         md.append("\n".join(lines))
@@ -454,17 +466,18 @@ def main(argv: list[str] | None = None) -> int:
         for i in range(args.n):
             seed = args.seed + i
             scene: Scene | BlobScene | ShadedScene
-            if blob:  # wrong lock: more than two target diameters off
+            if blob:  # wrong lock: more than two target diameters off; near lock: half a diameter
                 scene = random_blob_scene(seed, args.frames, max_size=(w, h))
-                wrong_px = 2.0 * scene.diameter_px
+                wrong_px, near_px = 2.0 * scene.diameter_px, 0.5 * scene.diameter_px
                 what = f"blob {scene.nuisances.backdrop} {scene.nuisances.shape}"
-            else:  # wrong lock: more than half a body length off
+            else:  # wrong lock: more than half a body length off; near lock: a tenth
                 make = shaded_scene if args.renderer == "shaded" else random_scene
                 scene = make(seed, VIEWS[i % 2], args.frames, max_size=(w, h), robot=robot)
                 wrong_px = 0.5 * robot.body.length_mm * scene.px_per_mm
+                near_px = 0.1 * robot.body.length_mm * scene.px_per_mm
                 what = f"{scene.view} {scene.motion}"
             row = score_scene(scene, robot, folder, (w, h), args.timeout)
-            row["s"] = _scene_summary(row, wrong_px)
+            row["s"] = _scene_summary(row, wrong_px, near_px)
             rows.append(row)
             with open(args.out / "scenes.jsonl", "a" if i else "w") as log:  # progress, one line a scene
                 brief = {k: v for k, v in row.items() if k not in ("errors_px", "flags")}
@@ -474,6 +487,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"[{i + 1}/{args.n}] seed {seed} {what}: "
                 f"median {_fmt(s['median_px'])} px, "
                 f"p95 {_fmt(s['p95_px'])}, wrong-lock ok {s['wrong_lock_ok_frames']}, "
+                f"near-lock ok {s['near_lock_ok_frames']}, "
                 f"metrics {s['metrics_ok']}/{s['metrics_checked']}"
                 + (f", ERROR {row['error']}" if "error" in row else ""),
                 file=sys.stderr,
@@ -504,6 +518,7 @@ def main(argv: list[str] | None = None) -> int:
         },
         "median_of_scene_medians_px": float(np.nanmedian(med)) if np.isfinite(med).any() else math.nan,
         "wrong_lock_ok_frames": sum(r["s"]["wrong_lock_ok_frames"] for r in rows),
+        "near_lock_ok_frames": sum(r["s"]["near_lock_ok_frames"] for r in rows),
         "frames": sum(r["s"]["frames"] for r in rows),
         "metrics_ok": sum(r["s"]["metrics_ok"] for r in rows),
         "metrics_checked": sum(r["s"]["metrics_checked"] for r in rows),
@@ -526,15 +541,16 @@ def _robot_markdown(rows: list[dict], summary: dict, args, size: tuple[int, int]
     worst_tracked = max(tracked, key=lambda r: r["s"]["median_px"]) if tracked else worst
     scenes_md = [
         "| seed | view | motion | px/mm | fps | median px | p95 px | no position "
-        "| wrong-lock ok | metrics | note |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| wrong-lock ok | near-lock ok | metrics | note |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         s = r["s"]
         scenes_md.append(
             f"| {r['seed']} | {r['view']} | {r['motion']} | {r['px_per_mm']:.2f} | {r['fps']:g} "
             f"| {_fmt(s['median_px'])} | {_fmt(s['p95_px'])} | {s['frames_without_position']} "
-            f"| {s['wrong_lock_ok_frames']} | {s['metrics_ok']}/{s['metrics_checked']} "
+            f"| {s['wrong_lock_ok_frames']} | {s['near_lock_ok_frames']} "
+            f"| {s['metrics_ok']}/{s['metrics_checked']} "
             f"| {r.get('error', '')} |"
         )
     return "\n".join(
@@ -553,6 +569,8 @@ def _robot_markdown(rows: list[dict], summary: dict, args, size: tuple[int, int]
             f"median {_fmt(worst_tracked['s']['median_px'])} px",
             f"- median of the scene medians: {_fmt(summary['median_of_scene_medians_px'])} px",
             f"- wrong-lock frames flagged ok: {summary['wrong_lock_ok_frames']} / {summary['frames']}",
+            f"- near-lock frames flagged ok (> 0.1 BL and > {NEAR_LOCK_MIN_PX:g} px off): "
+            f"{summary['near_lock_ok_frames']}",
             f"- metrics within the #5 tolerances: {summary['metrics_ok']} / {summary['metrics_checked']}",
             f"- tracker errors (exceptions): {summary['scenes_with_tracker_error']}",
             "",
@@ -573,8 +591,8 @@ def _blob_markdown(rows: list[dict], summary: dict, args, size: tuple[int, int],
     w, h = size
     lines = [
         "| seed | backdrop | shape | motion | diameter px | person | balls | flicker | fps | median px "
-        "| p95 px | no position | ok frames | wrong-lock ok | note |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| p95 px | no position | ok frames | wrong-lock ok | near-lock ok | note |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         s = r["s"]
@@ -582,7 +600,8 @@ def _blob_markdown(rows: list[dict], summary: dict, args, size: tuple[int, int],
             f"| {r['seed']} | {r['backdrop']} | {r['shape']} | {r['motion']} | {r['diameter_px']:.0f} "
             f"| {'yes' if r['person'] else ''} | {r['balls'] or ''} | {r['flicker']:.2f} | {r['fps']:.0f} "
             f"| {_fmt(s['median_px'])} | {_fmt(s['p95_px'])} | {s['frames_without_position']} "
-            f"| {s['frames_ok']} | {s['wrong_lock_ok_frames']} | {r.get('error', '')} |"
+            f"| {s['frames_ok']} | {s['wrong_lock_ok_frames']} | {s['near_lock_ok_frames']} "
+            f"| {r.get('error', '')} |"
         )
     frames_ok = sum(r["s"]["frames_ok"] for r in rows)
     no_pos = sum(r["s"]["frames_without_position"] for r in rows)
@@ -596,6 +615,8 @@ def _blob_markdown(rows: list[dict], summary: dict, args, size: tuple[int, int],
             "off the truth and flagged ok (the hard requirement: none).",
             "",
             f"- wrong-lock frames flagged ok: {summary['wrong_lock_ok_frames']} / {summary['frames']}",
+            f"- near-lock frames flagged ok (> half a diameter and > {NEAR_LOCK_MIN_PX:g} px off): "
+            f"{summary['near_lock_ok_frames']}",
             f"- frames ok: {frames_ok}; frames without a position: {no_pos}",
             f"- median of the scene medians: {_fmt(summary['median_of_scene_medians_px'])} px",
             f"- worst tracked scene: seed {wt['seed']}, median {_fmt(wt['median_px'])} px",

@@ -136,7 +136,7 @@ MILD = dict(
 )
 
 
-def _track(sc, tmp_path):
+def _track(sc, tmp_path, result=False):
     from trackkit.vision.track import track_video
 
     sc = render_shaded(sc, tmp_path)
@@ -145,7 +145,7 @@ def _track(sc, tmp_path):
         res.trial.data[["frame", "x_px", "y_px", "flag"]], on="frame"
     )
     err = np.hypot(got["x_px_x"] - got["x_px_y"], got["y_px_x"] - got["y_px_y"]).to_numpy(float)
-    return sc, err, got["flag"].to_numpy(str)
+    return (sc, err, got["flag"].to_numpy(str)) + ((res,) if result else ())
 
 
 def _check(sc, err, flag, median_px, min_ok):
@@ -176,7 +176,7 @@ def test_tracker_on_mild_shaded_scenes(tmp_path, seed, view):
 @pytest.mark.parametrize("seed", range(100, 112))
 def test_tracker_on_drawn_shaded_scenes_has_no_wrong_lock(tmp_path, seed):
     """Drawn (wide) looks without a shadow: whatever the tracker finds, nothing more than half a
-    body length off is ok. (With the drawn shadow, seed 111 is a wrong lock: see below.)"""
+    body length off is ok. (With the drawn shadow, seed 111 was a wrong lock: see below.)"""
     sc = shaded_scene(seed, ("side", "top")[seed % 2], 60, max_size=(640, 400), shadow=0.0)
     try:
         sc, err, flag = _track(sc, tmp_path)
@@ -188,25 +188,28 @@ def test_tracker_on_drawn_shaded_scenes_has_no_wrong_lock(tmp_path, seed):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known wrong lock: the tracker follows the robot's shadow, verdict ok")
 def test_top_view_shadow_far_off_is_not_tracked_as_the_robot(tmp_path):
     """Seed 111 (top view, a dark robot 8 grey levels below a textured bed, its shadow 39 mm away
-    and 0.46 darker): on main 044cf5f to 3c818fa 48 of 60 frames are flagged ok 0.58-0.61 BL off,
-    on the shadow, verdict ok, no warning: a wrong lock by the issue's own rule."""
+    and 0.46 darker): on main 044cf5f to e90790b 48 of 60 frames were flagged ok 0.58-0.61 BL off,
+    on the shadow, verdict ok, no warning. The shadow check (trackkit.vision.shadow) finds the
+    body moving rigidly beside the tracked region and the tracked region the flat one (a constant
+    darkening of the bed): no frame is ok, and the warning says why."""
     sc = shaded_scene(111, "top", 60, max_size=(640, 400))
-    sc, err, flag = _track(sc, tmp_path)
-    assert int(np.sum((flag == "ok") & ~(err <= 0.5 * BL_MM * sc.px_per_mm))) == 0
+    sc, err, flag, res = _track(sc, tmp_path, result=True)
+    assert int(np.sum((flag == "ok") & ~(err <= 0.1 * BL_MM * sc.px_per_mm))) == 0
+    assert res.info.shadow_check == "shadow"
+    assert any("looks like the shadow" in w for w in res.info.warnings)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known wrong lock: the tracker follows the robot's shadow, verdict ok")
 def test_top_view_shadow_is_not_tracked_as_the_robot(tmp_path):
     """Seed 1003 (top view, a bright glossy robot, its shadow 29 mm to the side, 0.36 darker): on
-    main 044cf5f, bf79096 and 3c818fa, 50 of 60 frames are flagged ok at a median 41 px (0.44 BL)
-    from the robot, on the shadow, and the run's verdict is ok. The issue's wrong-lock rule
-    (> 0.5 BL) does not count them; a shadow has the robot's own outline, so shape scoring cannot
-    reject it. When this passes, the tracker tells a body from its shadow: remove the xfail."""
+    main 044cf5f to e90790b, 50 of 60 frames were flagged ok at a median 41 px (0.44 BL) from the
+    robot, on the shadow, verdict ok (under the issue's 0.5 BL rule). The shadow check takes them
+    from ok: no frame more than a tenth of a body length off is ok."""
     sc = shaded_scene(1003, "top", 60, max_size=(960, 540))
-    sc, err, flag = _track(sc, tmp_path)
+    sc, err, flag, res = _track(sc, tmp_path, result=True)
     ok = flag == "ok"
     assert int(np.sum(ok & ~(err <= 0.1 * BL_MM * sc.px_per_mm))) == 0
+    assert res.info.shadow_check == "shadow"
+    assert res.info.verdict == "failed"

@@ -72,7 +72,7 @@ from trackkit.analysis.swim import top_metrics
 from trackkit.config import Robot
 from trackkit.errors import InputError
 from trackkit.trial import Trial, make_trial
-from trackkit.vision import blobchoice
+from trackkit.vision import blobchoice, shadow
 from trackkit.vision.background import buffer_frames, detect_waterline, median_background
 from trackkit.vision.calibrate import read_calibration
 from trackkit.vision.compact import EDGE_FACTOR, compact_score
@@ -301,6 +301,8 @@ class TrackInfo:
     polarity_from: str = "given"  # FrameModel.polarity_from
     faint: bool = False  # the faint-target foreground (TrackOptions.faint) was used
     background_from: str = ""  # with --background auto, the hypotheses tried and their ok frames
+    #: the shadow check (trackkit.vision.shadow): none (no rigid twin), body, shadow, undecided
+    shadow_check: str = "none"
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form (the keys other tools read), warnings as a list."""
@@ -461,6 +463,9 @@ class _Tracklet:
         self.fits: list[float] = []  # shape fit of each hit in [0, 1] (1 when no shape is known)
         self.fit_sum = 0.0
         self.poses: dict[int, PoseFit | None] = {}  # frame -> the silhouette fitted there (None: failed)
+        #: frame -> the fitted reference point, where the shadow check looked (shadow.twin_look)
+        self.checked: dict[int, tuple[float, float]] = {}
+        self.twins: dict[int, shadow.TwinLook] = {}  # frame -> the twin found there
 
     def add(self, k: int, blob: Blob, cand: Candidate, fit: float = 1.0) -> None:
         self.hits.append(k)
@@ -474,6 +479,8 @@ class _Tracklet:
         """Forget the last hit."""
         self.fit_sum -= self.fits[-1]
         self.poses.pop(self.hits[-1], None)
+        self.checked.pop(self.hits[-1], None)
+        self.twins.pop(self.hits[-1], None)
         for lst in (self.hits, self.blobs, self.det_areas, self.det_lengths, self.fits):
             lst.pop()
 
@@ -916,6 +923,10 @@ class FrameModel:
     waterline_rejected: bool
     polarity: str
     polarity_from: str = "given"
+    #: the background of both sides (the plain median; None: ``background`` is it): the shadow
+    #: check's, since a side statistic keeps the other side's things (a bright robot's path
+    #: stays in the dark side's background and stands out as a streak beside its shadow)
+    plain_background: np.ndarray | None = None
 
 
 class Tracker:
@@ -1010,12 +1021,13 @@ class Tracker:
         if opt.background == "resolved":
             bg = _background_model(path, opt.fps, buf, whole=whole)
             B = bg.resolved()[0] if opt.target == "robot" else bg.median
+            plain = bg.median
             side_background: Callable[[str], np.ndarray] = lambda pol: bg.resolved(pol)[0]  # noqa: E731
         else:  # the rank statistic of frames spread over the whole video (the buffer when it is all of it)
             sample = [g for _, g in buf] if whole or (opt.start == 0 and opt.end is None) else None
             if sample is None:
                 sample = sample_frames(path, fps=opt.fps, known=dict(buf)) or [g for _, g in buf]
-            B = median_background(sample)
+            B = plain = median_background(sample)
             # each side's statistic once: the chosen polarity's and the fit's other side
             side_background = functools.lru_cache(maxsize=2)(
                 lambda pol: median_background(sample, polarity=pol)
@@ -1043,7 +1055,14 @@ class Tracker:
         if opt.target == "robot" and polarity != "either":  # on the target's own side: a slow robot leaves it
             B = side_background(polarity)
         frames = FrameModel(
-            B, roi, wl, wl_from, wl_rejected, polarity, "given" if opt.polarity != "auto" else "brightness"
+            B,
+            roi,
+            wl,
+            wl_from,
+            wl_rejected,
+            polarity,
+            "given" if opt.polarity != "auto" else "brightness",
+            plain_background=plain,
         )
         if opt.polarity == "auto" and self.model is not None:
             frames = self.polarity_by_fit(frames, side_background, [g for _, g in buf], plain=B)
@@ -1270,6 +1289,42 @@ class Tracker:
             for tr in self.alive:
                 if tr.hits and tr.hits[-1] == k and tr.fits[-1] >= SCORE_MIN:
                     tr.poses[k] = self.refine(gray, tr.blobs[-1], tr.poses.get(k - 1))
+                    if k % shadow.CHECK_EVERY == 0:
+                        self.look_for_twin(k, gray, tr)
+
+    def look_for_twin(self, k: int, gray: np.ndarray, tr: _Tracklet) -> None:
+        """The shadow check's look at frame ``k`` for a tracklet with a fitted pose there."""
+        pose = tr.poses.get(k)
+        if pose is None:
+            return
+        assert self.robot is not None and self.scale and self.bl_px and self.frames is not None
+        hull = silhouette_polygons(self.robot, self.options.view)[0]
+        tr.checked[k] = (pose.x_px, pose.y_px)
+        plain = self.frames.plain_background
+        look = shadow.twin_look(
+            gray,
+            self.frames.background if plain is None else plain,
+            hull,
+            self.scale,
+            (pose.x_px, pose.y_px),
+            pose.angle_deg,
+            self.bl_px,
+            k,
+        )
+        if look is not None:
+            tr.twins[k] = look
+
+    def shadow_doubts(self, chain: list[_Tracklet]) -> tuple[shadow.ShadowVerdict, set[int]]:
+        """The shadow check over the chain (:func:`trackkit.vision.shadow.judge`) and the frames
+        it takes from ``ok``: the whole chain's where it is the shadow or cannot be told from it
+        (a target the user placed with ``--init`` is kept where the check cannot decide)."""
+        if self.bl_px is None or not chain:
+            return shadow.ShadowVerdict("none"), set()
+        checked = sorted((k, xy) for t in chain for k, xy in t.checked.items())
+        looks = [t.twins[k] for t in chain for k in sorted(t.twins)]
+        verdict = shadow.judge(looks, [xy for _, xy in checked], self.bl_px)
+        bad = verdict.state == "shadow" or (verdict.state == "undecided" and self.options.init is None)
+        return verdict, ({k for t in chain for k in t.hits} if bad else set())
 
     def refine(self, gray: np.ndarray, blob: Blob, previous: PoseFit | None = None) -> PoseFit | None:
         """Refinement to sub-pixel: the silhouette aligned to the image
@@ -1422,6 +1477,12 @@ class Tracker:
                 chain, self.tracks, self.regions, user_chose=opt.init is not None
             )
             src.warnings.extend(lines)
+        twin, shadowed = self.shadow_doubts(chain)  # the robot's shadow (or reflection) is never ok
+        if shadowed:
+            doubtful |= shadowed
+            line = shadow.warning(twin, len(shadowed))
+            if line:
+                src.warnings.append(line)
         records = _records(chain, frame_ids)
         result = _finish(
             path,
@@ -1439,7 +1500,9 @@ class Tracker:
             frames.waterline_rejected,
             doubtful,
         )
-        result.info = dataclasses.replace(result.info, polarity_from=frames.polarity_from)
+        result.info = dataclasses.replace(
+            result.info, polarity_from=frames.polarity_from, shadow_check=twin.state
+        )
         result.trial.meta.extra["tracking"] = result.info.to_dict()
         return result
 
