@@ -57,6 +57,9 @@ MIN_LOOKS = 4
 MIN_TRAVEL_BL = 0.5
 #: The flatter twin (ratio spread) must be flatter by this factor to be called the shadow.
 DECIDE_RATIO = 2.0
+#: ... and flat itself: a shadow's ratio spread is the noise's share (0.03-0.25 on the shaded
+#: renderer's shadows); a body against a background that holds its ghost spreads 3-20.
+FLAT_MAX = 1.0
 #: A twin's mean contrast over the background's must be at least this share of the target's.
 ENERGY_MIN = 0.25
 #: Blur of the contrast pattern (body lengths): the outline, not its interior detail.
@@ -226,6 +229,8 @@ def judge(looks: list[TwinLook], positions: list[tuple[float, float]], body_px: 
     'body'
     >>> judge(looks[:2], pos, 80.0).state
     'none'
+    >>> judge([TwinLook(k, 40.0, 0.0, 0.8, 3.0, 9.0) for k in range(0, 30, 3)], pos, 80.0).state
+    'none'
     """
     if len(positions) < MIN_LOOKS or not looks:
         return ShadowVerdict("none")
@@ -239,19 +244,22 @@ def judge(looks: list[TwinLook], positions: list[tuple[float, float]], body_px: 
     n = int(rigid.sum())
     if n < max(MIN_LOOKS, TWIN_FRACTION * len(positions)):
         return ShadowVerdict("none")
-    votes = []
+    votes = []  # -1: the tracked region is the shadow, 1: the twin is, 0: both flat, 2: neither
     for t, r in zip(looks, rigid, strict=True):
         if r and math.isfinite(t.spread_self) and math.isfinite(t.spread_twin):
-            if t.spread_self * DECIDE_RATIO <= t.spread_twin:
-                votes.append(-1)  # the tracked region is the flat one: the shadow
-            elif t.spread_twin * DECIDE_RATIO <= t.spread_self:
+            flat_self, flat_twin = t.spread_self <= FLAT_MAX, t.spread_twin <= FLAT_MAX
+            if flat_self and t.spread_self * DECIDE_RATIO <= t.spread_twin:
+                votes.append(-1)
+            elif flat_twin and t.spread_twin * DECIDE_RATIO <= t.spread_self:
                 votes.append(1)
             else:
-                votes.append(0)
+                votes.append(0 if (flat_self or flat_twin) else 2)
+    if not votes or sum(v == 2 for v in votes) > 0.5 * len(votes):
+        return ShadowVerdict("none")  # a rigid look-alike, but neither is flat: no shadow
     state = "undecided"
-    if votes and sum(v == 1 for v in votes) > 0.5 * len(votes):
+    if sum(v == 1 for v in votes) > 0.5 * len(votes):
         state = "body"
-    elif votes and sum(v == -1 for v in votes) > 0.5 * len(votes):
+    elif sum(v == -1 for v in votes) > 0.5 * len(votes):
         state = "shadow"
     return ShadowVerdict(state, float(med[0]), float(med[1]), n)
 

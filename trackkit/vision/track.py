@@ -1021,7 +1021,7 @@ class Tracker:
         if opt.background == "resolved":
             bg = _background_model(path, opt.fps, buf, whole=whole)
             B = bg.resolved()[0] if opt.target == "robot" else bg.median
-            plain = bg.median
+            plain = B  # both sides, a slow target's ghost removed: the shadow check's too
             side_background: Callable[[str], np.ndarray] = lambda pol: bg.resolved(pol)[0]  # noqa: E731
         else:  # the rank statistic of frames spread over the whole video (the buffer when it is all of it)
             sample = [g for _, g in buf] if whole or (opt.start == 0 and opt.end is None) else None
