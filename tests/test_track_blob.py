@@ -151,3 +151,14 @@ def test_blob_scorecard_seeds_never_lock_wrong(tmp_path):
         ok_frames += int(ok.sum())
     assert wrong == 0
     assert ok_frames >= 0.4 * 40 * 40
+
+
+@pytest.mark.slow
+def test_a_still_ball_reached_from_a_merged_region_is_not_the_target(tmp_path):
+    """Blob seed 8522 (320x240): the target merges with a person of its grey level in every
+    frame, and the chain moved from that merged region onto a ball lying by: 9 frames ok
+    92-119 px off before blobchoice.still_part. The compact part of that tracklet never moves,
+    so it is residue: no frame more than half a diameter off is ok, and a warning says why."""
+    sc = random_blob_scene(8522, 40, max_size=(320, 240))
+    _, err, ok = _track(sc, tmp_path)
+    assert int(np.sum(ok & ~(err <= 0.5 * sc.diameter_px))) == 0

@@ -189,6 +189,48 @@ def still_warning(chain: list, size_px: float) -> str | None:
     )
 
 
+#: The hits of a tracklet at least this compact are its blob-like part (a person scores under 0.1).
+PART_FIT = 0.3
+#: ... and at least this many of them make a part to judge.
+PART_MIN_HITS = 5
+
+
+def still_part(chain: list, size_px: float) -> tuple[set[int], str | None]:
+    """The frames, and a warning, of a chain tracklet whose compact hits (:data:`PART_FIT`) never
+    move (:func:`moved` under 0.5) while the tracklet as a whole does; else an empty set and None.
+
+    The tracklet's movement then comes from its other hits (the target merged with a passer-by,
+    then a jump onto a ball lying by), and its compact part is background residue, never the
+    target: the whole-track test (:func:`still_warning`) sees the movement and passes it. Blob
+    seed 8522: a rail target merged with a person in every frame, and a chain that moved from the
+    merged region onto a still ball, 9 frames ``ok`` 92-119 px off.
+
+    Examples
+    --------
+    >>> class T:
+    ...     hits = list(range(10))
+    ...     fits = [0.1] * 3 + [0.5] * 7
+    ...     xs, ys = [0.0, 40.0, 80.0] + [200.0] * 7, [0.0] * 10
+    >>> frames, line = still_part([T()], 20.0)
+    >>> sorted(frames), line[:34]
+    ([3, 4, 5, 6, 7, 8, 9], 'a compact part of the track barely')
+    """
+    out: set[int] = set()
+    for c in chain:
+        xs, ys = _positions(c)
+        part = [i for i, f in enumerate(c.fits) if f >= PART_FIT]
+        if len(part) < PART_MIN_HITS or moved(xs, ys, size_px) < 0.5:
+            continue
+        if moved([xs[i] for i in part], [ys[i] for i in part], size_px) < 0.5:
+            out |= {c.hits[i] for i in part}
+    if not out:
+        return out, None
+    return out, (
+        f"a compact part of the track barely moves while the rest of it does ({len(out)} frame(s), "
+        "a still ball reached from a merged region?): those frames are flagged lost"
+    )
+
+
 #: A chosen track whose median compact score is under this sprawls (a person, not a ball).
 SPRAWL = 0.2
 #: A compact detection elsewhere scores at least this.
@@ -373,7 +415,7 @@ def doubts(
 
     ``user_chose`` (``--init``): the user's click picked the target, so only the measurement
     rule (:func:`beside_larger`) applies; otherwise also :func:`doubtful_frames`,
-    :func:`still_warning`, :func:`not_compact` and :func:`ghost_of`.
+    :func:`still_warning`, :func:`not_compact`, :func:`still_part` and :func:`ghost_of`.
 
     Examples
     --------
@@ -396,10 +438,11 @@ def doubts(
             if line:  # background residue, or a moving target's trace: not the target
                 out |= everything
                 lines.append(line)
-        frames, line = not_compact(chain, tracks, size)
-        if line:
-            out |= frames
-            lines.append(line)
+        for rule in (not_compact(chain, tracks, size), still_part(chain, size)):
+            frames, line = rule
+            if line:
+                out |= frames
+                lines.append(line)
     frames, line = beside_larger(chain, regions)
     if line:
         out |= frames
