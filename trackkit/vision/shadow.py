@@ -62,6 +62,8 @@ DECIDE_RATIO = 2.0
 FLAT_MAX = 1.0
 #: A twin's mean contrast over the background's must be at least this share of the target's.
 ENERGY_MIN = 0.25
+#: The check works at a resolution where the body is about this long (px).
+WORK_BODY_PX = 40.0
 #: Blur of the contrast pattern (body lengths): the outline, not its interior detail.
 BLUR_BL = 0.03
 
@@ -168,9 +170,17 @@ def twin_look(
         return None
     im = img[y0:y1, x0:x1].astype(np.float32)
     bg = background[y0:y1, x0:x1].astype(np.float32)
+    f = max(1.0, body_px / WORK_BODY_PX)  # at a working resolution: the outline, not its detail
+    if f > 1.0:
+        size = (max(1, round(im.shape[1] / f)), max(1, round(im.shape[0] / f)))
+        im = cv2.resize(im, size, interpolation=cv2.INTER_AREA)
+        bg = cv2.resize(bg, size, interpolation=cv2.INTER_AREA)
+    fx, fy = (x1 - x0) / im.shape[1], (y1 - y0) / im.shape[0]
+    body_px = body_px / f
     sigma = max(1.0, BLUR_BL * body_px)
     d = cv2.GaussianBlur(np.abs(im - bg), (0, 0), sigma)
-    m = _hull_mask(hull_mm, px_per_mm, ref_xy, angle_deg, d.shape, (x0, y0))
+    ref = ((ref_xy[0] - x0) / fx - 0.5 + 0.5 / fx, (ref_xy[1] - y0) / fy - 0.5 + 0.5 / fy)
+    m = _hull_mask(hull_mm, px_per_mm / f, ref, angle_deg, d.shape, (0, 0))
     if int(m.sum()) < 12:
         return None
     grow = max(2, int(round(0.06 * body_px)))
@@ -212,9 +222,7 @@ def twin_look(
     ch, cw = core.shape
     sy, sx = slice(max(dy, 0), min(ch + dy, ch)), slice(max(dx, 0), min(cw + dx, cw))
     moved[sy, sx] = core[max(-dy, 0) : min(ch - dy, ch), max(-dx, 0) : min(cw - dx, cw)]
-    return TwinLook(
-        frame, float(dx), float(dy), match, ratio_spread(im, bg, core), ratio_spread(im, bg, moved)
-    )
+    return TwinLook(frame, dx * fx, dy * fy, match, ratio_spread(im, bg, core), ratio_spread(im, bg, moved))
 
 
 def judge(looks: list[TwinLook], positions: list[tuple[float, float]], body_px: float) -> ShadowVerdict:
