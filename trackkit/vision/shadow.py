@@ -168,8 +168,8 @@ def twin_look(
     x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
     if x1 - x0 < 16 or y1 - y0 < 16:
         return None
-    im = img[y0:y1, x0:x1].astype(np.float32)
-    bg = background[y0:y1, x0:x1].astype(np.float32)
+    im: np.ndarray = img[y0:y1, x0:x1].astype(np.float32)
+    bg: np.ndarray = background[y0:y1, x0:x1].astype(np.float32)
     f = max(1.0, body_px / WORK_BODY_PX)  # at a working resolution: the outline, not its detail
     if f > 1.0:
         size = (max(1, round(im.shape[1] / f)), max(1, round(im.shape[0] / f)))
