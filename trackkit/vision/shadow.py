@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from trackkit.vision.foreground import frame_gain
 from trackkit.vision.shape import posed_px
 
 #: A tracked region is checked every this many frames.
@@ -62,6 +63,8 @@ DECIDE_RATIO = 2.0
 FLAT_MAX = 1.0
 #: A twin's mean contrast over the background's must be at least this share of the target's.
 ENERGY_MIN = 0.25
+#: A twin's outline may overlap the target (blanked) by at most this fraction.
+MAX_OVERLAP = 0.25
 #: The check works at a resolution where the body is about this long (px).
 WORK_BODY_PX = 40.0
 #: Blur of the contrast pattern (body lengths): the outline, not its interior detail.
@@ -178,6 +181,7 @@ def twin_look(
     fx, fy = (x1 - x0) / im.shape[1], (y1 - y0) / im.shape[0]
     body_px = body_px / f
     sigma = max(1.0, BLUR_BL * body_px)
+    bg = bg * frame_gain(im, bg)  # lighting flicker: else the whole bed stands out
     d = cv2.GaussianBlur(np.abs(im - bg), (0, 0), sigma)
     ref = ((ref_xy[0] - x0) / fx - 0.5 + 0.5 / fx, (ref_xy[1] - y0) / fy - 0.5 + 0.5 / fy)
     m = _hull_mask(hull_mm, px_per_mm / f, ref, angle_deg, d.shape, (0, 0))
@@ -206,6 +210,13 @@ def twin_look(
     mean = cv2.matchTemplate(search, templ / templ.size, cv2.TM_CCORR)  # outline-weighted mean
     twin_contrast = mean / float(templ.mean()) - level  # the mean contrast over the outline there
     score[twin_contrast < ENERGY_MIN * self_contrast] = -1.0
+    # a twin lies clear of the blanked target: where the outline overlaps the blank, its match
+    # is the blank's edge (a flat patch beside the bed's noise), at a fixed offset: not a twin
+    body_in = (templ > 0.5).astype(np.float32)
+    overlap = cv2.matchTemplate(near.astype(np.float32), body_in, cv2.TM_CCORR) / max(
+        float(body_in.sum()), 1.0
+    )
+    score[overlap > MAX_OVERLAP] = -1.0
     oy, ox = np.mgrid[0 : score.shape[0], 0 : score.shape[1]]
     off_x, off_y = ox - tx0, oy - ty0
     score[np.hypot(off_x, off_y) < MIN_OFFSET_BL * body_px] = -1.0
