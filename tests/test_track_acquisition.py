@@ -64,13 +64,21 @@ def test_nothing_to_track_is_a_result_not_an_error(tmp_path, target):
 
 
 def _result(x_px, y_px, ok, body_px=100.0, segments=1):
+    """A run's result; with ``segments`` > 1 the frames are cut into that many equal segments, each
+    ending in 6 lost frames."""
     n = len(x_px)
     data = pd.DataFrame(
         {"frame": np.arange(n), "t_s": np.arange(n) / 100.0, "x_px": x_px, "y_px": y_px, "flag": ok}
     )
+    seg = np.arange(n) * segments // n
+    if segments > 1:
+        per = n // segments
+        ok = np.asarray(ok) & (np.arange(n) % per < per - 6)
     data["flag"] = np.where(ok, "ok", "lost")
+    data["segment"] = np.where(ok, seg, -1)
     info = TrackInfo(video="v", view="top", target="robot", frames=n, frames_tracked=int(np.sum(ok)),
-                     frames_ok=int(np.sum(ok)), body_length_px=body_px, segments=segments)  # fmt: skip
+                     frames_ok=int(np.sum(ok)), body_length_px=body_px, segments=segments,
+                     fps=100.0)  # fmt: skip
     return TrackResult(make_trial(data), {}, info)
 
 
@@ -86,8 +94,12 @@ def test_better_run_keeps_more_ok_frames_but_never_a_still_ghost():
     assert better_run(first, still) is first
     assert better_run(first, fewer) is first
     assert better_run(first, first) is first  # a tie keeps the first hypothesis
-    # more ok frames, but in several segments (where a chain may jump to clutter): not kept
-    jumpy = _result(np.linspace(0, 50, n), np.zeros(n), np.ones(n, bool), segments=2)
+    # more ok frames in several segments: kept only where each segment continues the one before
+    # (the same motion across the gap); a jump between them (a chain that went to clutter) is not
+    joined = _result(np.linspace(0, 50, n), np.zeros(n), np.ones(n, bool), segments=2)
+    assert joined.info.frames_ok > first.info.frames_ok and better_run(first, joined) is joined
+    y_jump = np.where(np.arange(n) >= n // 2, 0.5 * joined.info.body_length_px, 0.0)
+    jumpy = _result(np.linspace(0, 50, n), y_jump, np.ones(n, bool), segments=2)
     assert better_run(first, jumpy) is first
 
 

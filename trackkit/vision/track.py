@@ -82,6 +82,7 @@ from trackkit.vision.foreground import (
     sample_frames,
     signed_contrast,
 )
+from trackkit.vision.junction import junction_consistent
 from trackkit.vision.quality import (
     POOR_FIT,
     SCORE_MIN,
@@ -552,6 +553,10 @@ class _Tracklet:
         w /= 1.0 + np.abs(np.log(area / np.median(area))) / 0.3
         return float((w * np.asarray(self.fits)).sum())
 
+    def xy(self) -> np.ndarray:
+        """Positions of the hits (n × 2, px)."""
+        return np.array([(b.x_px, b.y_px) for b in self.blobs], float).reshape(-1, 2)
+
     def path_px(self) -> float:
         xs = np.array([b.x_px for b in self.blobs])
         ys = np.array([b.y_px for b in self.blobs])
@@ -805,38 +810,56 @@ def _best_chain(
             tracks.remove(seeded)
             tracks.insert(0, seeded)
     chain = [tracks[0]]
-    for t in tracks[1:]:
-        if len(t.hits) < 3 or (shaped and statistics.median(t.fits) < SCORE_MIN):
-            continue
-        s0, s1 = t.hits[0], t.hits[-1]
-        if any(not (s1 < c.hits[0] or s0 > c.hits[-1]) for c in chain):
-            continue
-        if not 0.5 <= t.area() / tracks[0].area() <= 2.0:
-            continue
-        before = [c for c in chain if c.hits[-1] < s0]
-        after = [c for c in chain if c.hits[0] > s1]
-        ok = False
-        ref = bl_px or tracks[0].size_px()
-        if before:
-            c = max(before, key=lambda c: c.hits[-1])
-            px, py, gap = c.predict(s0)
-            gate = (
-                min(opt.max_speed_bl_s * ref / fps * gap + 0.1 * ref, (0.5 * ref + 0.3 * c.speed_px()) * gap)
-                + 3.0
-            )
-            ok = math.hypot(t.blobs[0].x_px - px, t.blobs[0].y_px - py) <= gate
-        if after and not ok:
-            c = min(after, key=lambda c: c.hits[0])
-            gap = c.hits[0] - s1
-            px, py, _ = t.predict(c.hits[0])
-            gate = (
-                min(opt.max_speed_bl_s * ref / fps * gap + 0.1 * ref, (0.5 * ref + 0.3 * t.speed_px()) * gap)
-                + 3.0
-            )
-            ok = math.hypot(c.blobs[0].x_px - px, c.blobs[0].y_px - py) <= gate
-        if ok:
-            chain.append(t)
+    pending = [
+        t for t in tracks[1:] if len(t.hits) >= 3 and not (shaped and statistics.median(t.fits) < SCORE_MIN)
+    ]
+    grown = True
+    while grown:  # a tracklet may continue one that joins later in the pass: pass again until none joins
+        grown = False
+        for t in list(pending):
+            if _continues(chain, t, tracks[0], opt, fps, bl_px):
+                chain.append(t)
+                pending.remove(t)
+                grown = True
     return sorted(chain, key=lambda c: c.hits[0])
+
+
+def _continues(
+    chain: list[_Tracklet], t: _Tracklet, first: _Tracklet, opt: TrackOptions, fps: float, bl_px: float | None
+) -> bool:
+    """Whether tracklet ``t`` fits into ``chain`` (whose best tracklet is ``first``): it overlaps no
+    member, has about the same area, and continues the member before it (or leads into the one
+    after it) within the gate and across a consistent junction
+    (:func:`~trackkit.vision.junction.junction_consistent`)."""
+    s0, s1 = t.hits[0], t.hits[-1]
+    if any(not (s1 < c.hits[0] or s0 > c.hits[-1]) for c in chain):
+        return False
+    if not 0.5 <= t.area() / first.area() <= 2.0:
+        return False
+    before = [c for c in chain if c.hits[-1] < s0]
+    after = [c for c in chain if c.hits[0] > s1]
+    ok = False
+    ref = bl_px or first.size_px()
+    if before:
+        c = max(before, key=lambda c: c.hits[-1])
+        px, py, gap = c.predict(s0)
+        gate = (
+            min(opt.max_speed_bl_s * ref / fps * gap + 0.1 * ref, (0.5 * ref + 0.3 * c.speed_px()) * gap)
+            + 3.0
+        )
+        ok = math.hypot(t.blobs[0].x_px - px, t.blobs[0].y_px - py) <= gate
+        ok = ok and junction_consistent(c.hits, c.xy(), t.hits, t.xy(), ref, fps)
+    if after and not ok:
+        c = min(after, key=lambda c: c.hits[0])
+        gap = c.hits[0] - s1
+        px, py, _ = t.predict(c.hits[0])
+        gate = (
+            min(opt.max_speed_bl_s * ref / fps * gap + 0.1 * ref, (0.5 * ref + 0.3 * t.speed_px()) * gap)
+            + 3.0
+        )
+        ok = math.hypot(c.blobs[0].x_px - px, c.blobs[0].y_px - py) <= gate
+        ok = ok and junction_consistent(t.hits, t.xy(), c.hits, c.xy(), ref, fps)
+    return ok
 
 
 def _seeded(tracks: list[_Tracklet], init: tuple[float, float, int | None], start: int) -> _Tracklet | None:
@@ -1553,16 +1576,47 @@ def better_run(first: TrackResult, other: TrackResult) -> TrackResult:
     segments is where the chain may have jumped to it across a gap: on seed 1042 (three
     robot-sized distractors) such a run was 36 frames of a distractor flagged ``ok``.
     """
-    if other.info.frames_ok <= first.info.frames_ok or other.info.segments > 1:
+    if other.info.frames_ok <= first.info.frames_ok:
         return first
     d = other.trial.data
     ok = (d["flag"] == "ok").to_numpy()
+    if other.info.segments > 1 and not segments_join(d, other.info.body_length_px, other.info.fps):
+        return first
     x, y = d["x_px"].to_numpy(float)[ok], d["y_px"].to_numpy(float)[ok]
     extent = math.hypot(float(np.ptp(x)), float(np.ptp(y))) if ok.any() else 0.0
     body = other.info.body_length_px
     if math.isfinite(body) and extent < GHOST_EXTENT_BL * body:
         return first
     return other
+
+
+def segments_join(data: pd.DataFrame, body_px: float, fps: float) -> bool:
+    """Whether each track segment of a run's table (``frame``, ``x_px``, ``y_px``, ``flag``,
+    ``segment``) continues the one before it: the ``ok`` positions either side of each break
+    are one body moving plausibly (:func:`~trackkit.vision.junction.junction_consistent`).
+
+    Examples
+    --------
+    >>> k = np.arange(20)
+    >>> flag, seg = ["ok"] * 8 + ["lost"] * 6 + ["ok"] * 6, [0] * 8 + [-1] * 6 + [1] * 6
+    >>> d = pd.DataFrame({"frame": k, "x_px": 4.0 * k, "y_px": 0.0 * k, "flag": flag, "segment": seg})
+    >>> segments_join(d, 100.0, 100.0)
+    True
+    >>> d.loc[14:, "y_px"] = 50.0  # the second segment is half a body length to the side
+    >>> segments_join(d, 100.0, 100.0)
+    False
+    """
+    ok = data[(data["flag"] == "ok") & (data["segment"] >= 0)]
+    pieces = [g for _, g in ok.groupby("segment", sort=True)]
+    if not (math.isfinite(body_px) and math.isfinite(fps)):
+        return False
+    for a, b in zip(pieces[:-1], pieces[1:], strict=False):
+        xy_a, xy_b = a[["x_px", "y_px"]].to_numpy(float), b[["x_px", "y_px"]].to_numpy(float)
+        if not junction_consistent(
+            a["frame"].to_numpy(float), xy_a, b["frame"].to_numpy(float), xy_b, body_px, fps
+        ):
+            return False
+    return True
 
 
 def _unwrap_axis(axis: np.ndarray) -> np.ndarray:
