@@ -43,7 +43,8 @@ def test_track_writes_outputs(tmp_path):
     m = json.loads((out / "metrics.json").read_text())
     assert 1.25 < m["leap_height_bl"] < 1.45 and "definitions" in m and m["tracking"]["px_per_mm"] == 1.4
     meta = json.loads((out / "track.csv.meta.json").read_text())
-    assert meta["extra"]["smoother"]["window_samples"] == 9
+    assert meta["extra"]["smoother"] == m["tracking"]["smoother"]  # the window used, and how it was chosen
+    assert meta["extra"]["smoother"]["window_from"] == "position noise"
     assert len(pd.read_csv(out / "track.csv")) == 149
 
 

@@ -99,7 +99,12 @@ def test_track_trial_schema(side):
         "flag",
     ):
         assert col in d.columns
-    assert result.trial.meta.extra["smoother"]["window_samples"] == 9
+    sm = result.trial.meta.extra["smoother"]
+    assert sm["window_from"] == "position noise" and sm["window_samples"] % 2 == 1
+    # the window chosen holds the speed noise, or is the longest allowed
+    cap = sm["window_samples"] + 2 > sm["max_window_ms"] * 1e-3 * result.info.fps
+    assert sm["speed_noise"] <= sm["speed_noise_fraction"] * sm["median_speed"] or cap
+    assert sm == result.info.smoother
     assert result.trial.meta.source == "video"
 
 

@@ -258,7 +258,7 @@ def _run_track(params: dict[str, Any], job_dir: Path) -> dict[str, Any]:
         fps=params.get("fps"),
         start=int(params["start"]),
         end=params.get("end"),
-        smoother=Smoother(window=int(params["smooth"])) if params.get("smooth") else Smoother(),
+        smoother=Smoother(window=int(params["smooth"])) if params.get("smooth") else None,
     )
     robot = load_robot(params.get("robot"))
     result = track_video(params["input"], options, robot)

@@ -22,12 +22,22 @@ the trial metadata (``extra["smoother"]``) by :func:`add_kinematics`.
 :meth:`Smoother.from_ms` sets the window in time instead (the largest odd number
 of samples spanning no more than it, never fewer than the fit needs), so a metric
 means the same thing at 30 fps, 100 Hz or 240 fps; the leap's exit speed uses it.
+:func:`auto_smoother` chooses the window from the data instead (what ``trackkit track``
+does unless ``--smooth`` is given): the shortest window whose speed noise, propagated
+from the white position noise measured on the track (:func:`noise_sigma`), is at most
+:data:`AUTO_SPEED_NOISE_FRACTION` of the track's median speed, between
+:data:`AUTO_MIN_WINDOW` samples and :data:`AUTO_MAX_WINDOW_MS`. A fixed number of
+samples lets the noise of a speed grow with the frame rate (its maximum then comes out
+high: 2–9 % at 500–800 fps with 9 samples); a fixed time lets it grow with the position
+noise; this window holds the speed noise itself.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -37,6 +47,18 @@ from trackkit.trial import Trial, TrialMeta
 
 DEFAULT_WINDOW = 9
 DEFAULT_POLYORDER = 3
+
+AUTO_SPEED_NOISE_FRACTION = 0.005
+"""Speed noise (1 sigma, the worst sample: the ends) the automatic window allows, as a fraction
+of the median speed: a quarter of the #5 tolerance on a maximum speed (2 %), so that the maximum
+of a noisy speed series (about 2-3 sigma above the truth) stays inside it."""
+
+AUTO_MIN_WINDOW = 7
+"""Fewest samples of the automatic window (a 7-sample cubic still smooths; 5 hardly does)."""
+
+AUTO_MAX_WINDOW_MS = 100.0
+"""Longest automatic window, ms: the robot's fastest speed changes (the exit burst lasts about
+60 ms, a turn's rate pulse 80-200 ms) are still followed by a cubic over 100 ms."""
 
 
 @dataclass(frozen=True)
@@ -98,6 +120,115 @@ class Smoother:
         if rate_hz:
             out["window_s"] = round(self.window / rate_hz, 9)
         return out
+
+
+def noise_sigma(y: np.ndarray, order: int = 3) -> float:
+    """Robust sigma of the white noise on a smooth series, from its ``order``-th differences.
+
+    The ``k``-th difference of white noise of sigma ``s`` has the spread ``s sqrt(C(2k, k))``
+    (sqrt(6) for the second, sqrt(20) for the third), while that of a smooth signal is small
+    and nearly constant over a few samples: ``1.4826 MAD(d_k) / sqrt(C(2k, k))``, the median
+    removed. NaNs are dropped; fewer than ``order + 3`` finite values give 0.
+
+    Examples
+    --------
+    >>> y = 0.5 * np.arange(400.0) ** 2 + np.random.default_rng(0).normal(0.0, 0.1, 400)
+    >>> round(noise_sigma(y), 1)
+    0.1
+    """
+    z = np.asarray(y, dtype=float)
+    z = z[np.isfinite(z)]
+    if len(z) < order + 3:
+        return 0.0
+    d = np.diff(z, order)
+    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(math.comb(2 * order, order)))
+
+
+@functools.lru_cache(maxsize=256)
+def derivative_noise_gain(window: int, polyorder: int = DEFAULT_POLYORDER) -> float:
+    """Largest standard deviation of the smoothed first derivative per unit white noise, unit spacing.
+
+    Over every row of the uniform Savitzky–Golay operator (the centre and the ends, where the
+    polynomial of the first or last window is evaluated off-centre and the noise is about three
+    times the centre's): multiply by ``sigma * rate_hz`` for the speed noise.
+
+    Examples
+    --------
+    >>> round(derivative_noise_gain(9), 3), round(derivative_noise_gain(41), 3)
+    (1.069, 0.125)
+    """
+    half = window // 2
+    x = np.arange(-half, half + 1, dtype=float) / half
+    coef_of = np.linalg.pinv(np.vander(x, polyorder + 1, increasing=True))
+    js = np.arange(polyorder + 1)
+    rows = (js * x[:, None] ** np.clip(js - 1, 0, None)) @ coef_of / half  # d/dx at each offset, per sample
+    return float(np.sqrt((rows**2).sum(axis=1)).max())
+
+
+def auto_smoother(
+    t_s: np.ndarray,
+    positions: list[np.ndarray],
+    *,
+    polyorder: int = DEFAULT_POLYORDER,
+    speed_noise_fraction: float = AUTO_SPEED_NOISE_FRACTION,
+    min_window: int = AUTO_MIN_WINDOW,
+    max_window_ms: float = AUTO_MAX_WINDOW_MS,
+) -> tuple[Smoother, dict]:
+    """The smoother whose window holds the speed noise of this track; and what it was chosen from.
+
+    The white noise of each position coordinate is measured on the track (:func:`noise_sigma`,
+    the largest over the coordinates); the speed noise of a window is that sigma times
+    :func:`derivative_noise_gain` times the sample rate. The window is the shortest odd one,
+    from ``min_window`` samples, whose speed noise is at most ``speed_noise_fraction`` of the
+    median speed (smoothed with the default 9 samples), and at most ``max_window_ms`` long
+    (never fewer than ``min_window`` samples) and no longer than the track. Uniform sample times
+    are assumed for the rate (the mean spacing is used otherwise).
+
+    With 0.1 mm of noise the 100 ms cap (49 samples at 500 fps) is reached, and the speed noise
+    is then larger than asked (it is reported).
+
+    Returns the :class:`Smoother` and a dict for metadata: ``window_from``, ``position_noise``
+    (in the positions' unit), ``speed_noise`` (per second, the chosen window's worst sample),
+    ``median_speed``, ``speed_noise_fraction``, ``max_window_ms``.
+
+    Examples
+    --------
+    >>> t = np.arange(300) / 500.0                       # 500 fps, 300 mm/s, 0.02 mm of noise
+    >>> x = 300.0 * t + np.random.default_rng(1).normal(0.0, 0.02, 300)
+    >>> sm, why = auto_smoother(t, [x, 0.0 * t])
+    >>> sm.window, round(why["speed_noise"] / why["median_speed"], 4)
+    (35, 0.0049)
+    >>> auto_smoother(t, [300.0 * t + np.random.default_rng(1).normal(0.0, 0.1, 300), 0.0 * t])[0].window
+    49
+    """
+    t = np.asarray(t_s, dtype=float)
+    n = len(t)
+    info: dict[str, Any] = {
+        "window_from": "position noise",
+        "speed_noise_fraction": speed_noise_fraction,
+        "max_window_ms": max_window_ms,
+    }
+    if n < 3 or not t[-1] > t[0]:
+        info.update(window_from="too few samples: the default window", position_noise=math.nan)
+        return Smoother(polyorder=polyorder), info
+    rate = (n - 1) / (t[-1] - t[0])
+    ys = [_fill_nan(t, np.asarray(y, dtype=float)) for y in positions]
+    sigma = max(noise_sigma(y) for y in ys)
+    speed = np.sqrt(sum(smooth_series(t, y, deriv=1) ** 2 for y in ys))
+    v_ref = float(np.median(speed))
+    least = polyorder + 2 + (polyorder % 2 == 0)  # the fewest samples a local fit of that degree smooths
+    window = max(min_window if min_window % 2 else min_window + 1, least)
+    span = int(max_window_ms * 1e-3 * rate + 1e-9)
+    top = max(window, min(n if n % 2 else n - 1, span if span % 2 else span - 1))
+    gain = derivative_noise_gain
+    while window + 2 <= top and sigma * gain(window, polyorder) * rate > speed_noise_fraction * v_ref:
+        window += 2
+    info.update(
+        position_noise=sigma,
+        speed_noise=float(sigma * gain(window, polyorder) * rate),
+        median_speed=v_ref,
+    )
+    return Smoother(window=window, polyorder=polyorder), info
 
 
 def smoother_info(smoother: Smoother | None = None, rate_hz: float | None = None) -> dict:

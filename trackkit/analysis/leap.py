@@ -62,7 +62,7 @@ from typing import Any
 
 import numpy as np
 
-from trackkit.analysis.kinematics import Smoother, kinematics, sample_rate_hz, smooth_series
+from trackkit.analysis.kinematics import Smoother, kinematics, noise_sigma, sample_rate_hz, smooth_series
 from trackkit.errors import InputError
 from trackkit.results import Result, not_json, with_definitions
 from trackkit.trial import Trial, require_columns
@@ -318,14 +318,10 @@ def noise_sigma_mm(z_mm: np.ndarray) -> float:
     """Robust white-noise sigma of a height series from its second differences (mm).
 
     A parabola has constant second differences; white noise of sigma s gives them a
-    spread of ``sqrt(6) s``: ``1.4826 MAD(d2) / sqrt(6)``.
+    spread of ``sqrt(6) s``: ``1.4826 MAD(d2) / sqrt(6)`` (:func:`~trackkit.analysis.kinematics.noise_sigma`
+    of order 2).
     """
-    z = np.asarray(z_mm, dtype=float)
-    z = z[np.isfinite(z)]
-    if len(z) < 5:
-        return 0.0
-    d2 = np.diff(z, 2)
-    return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6.0))
+    return noise_sigma(z_mm, order=2)
 
 
 def ballistic_stretch(

@@ -88,8 +88,13 @@ def track(
     start: Annotated[int, typer.Option("--start", help="First frame (0-based).")] = 0,
     end: Annotated[int | None, typer.Option("--end", help="Stop before this frame.")] = None,
     smooth: Annotated[
-        int, typer.Option("--smooth", help="Savitzky-Golay window for derivatives (odd, samples).")
-    ] = 9,
+        int | None,
+        typer.Option(
+            "--smooth",
+            help="Savitzky-Golay window for derivatives (odd, samples); "
+            "default: chosen from the track's position noise (docs/tracking.md).",
+        ),
+    ] = None,
     out: OutOpt = None,
     overlay: Annotated[bool, typer.Option("--overlay", help="Also write an annotated overlay.mp4.")] = False,
     rrd: Annotated[bool, typer.Option("--rrd", help="Also write a Rerun recording track.rrd.")] = False,
@@ -127,7 +132,7 @@ def track(
         fps=fps,
         start=start,
         end=end,
-        smoother=Smoother(window=smooth),
+        smoother=Smoother(window=smooth) if smooth is not None else None,
     )
     if (overlay or rrd) and out is None:
         raise InputError("--overlay/--rrd: expected --out DIR to write them into, found no --out")

@@ -66,7 +66,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from trackkit.analysis.kinematics import Smoother, kinematics
+from trackkit.analysis.kinematics import Smoother, auto_smoother, kinematics
 from trackkit.analysis.leap import side_metrics
 from trackkit.analysis.swim import top_metrics
 from trackkit.config import Robot
@@ -165,7 +165,7 @@ class TrackOptions:
     end: int | None = None
     max_speed_bl_s: float = 150.0
     max_gap: int = 5
-    smoother: Smoother = field(default_factory=Smoother)
+    smoother: Smoother | None = None  # None: the window is chosen from the track's noise (auto_smoother)
     open_px: int | None = None  # None: OPEN_FRACTION of the body's width when scaled, else 3 px
     init: tuple[float, float, int | None] | None = None  # --init X,Y[@FRAME]: the target is there
     background: str = "auto"  # BACKGROUNDS
@@ -1764,7 +1764,8 @@ def _finish(
         }
     )
     bl_units = bl_mm if mm_known and bl_mm else (body_px / s_mm)
-    kin_cols = _segment_kinematics(data, seg, opt, bl_units)
+    smoother, smoother_meta = _metrics_smoother(data, seg, opt, src.fps)
+    kin_cols = _segment_kinematics(data, seg, bl_units, smoother, opt.view)
     for c, v in kin_cols.items():
         data[c] = v
     if nofit:  # what was found is not the target: no position (nor its derivatives) is reported
@@ -1809,11 +1810,11 @@ def _finish(
             else "blob centroid (centroid of the segmented region)"
         ),
         "background_frames": int(buf_len),
-        "smoother": opt.smoother.info(src.fps),
+        "smoother": smoother_meta,
         "background": opt.background,
         "faint": opt.faint,
     }
-    meta["extra"] = {"tracking": {**fields, "warnings": warnings}, "smoother": opt.smoother.info(src.fps)}
+    meta["extra"] = {"tracking": {**fields, "warnings": warnings}, "smoother": smoother_meta}
     trial_units = make_trial(data, origin=str(path), **meta)
     if nofit:
         from trackkit.analysis import leap, swim
@@ -1827,7 +1828,7 @@ def _finish(
             from trackkit.geometry import hull_outline_mm
 
             outline = hull_outline_mm(robot.hull.side)
-        metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known, outline)
+        metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known, outline, smoother)
     if nofit:
         warnings.append(
             f"no frame fits the target (median fit score {float(np.nanmedian(fit_score)):.2f}): "
@@ -1860,7 +1861,7 @@ def _finish(
         frames_ok=int(len(ok_idx)),
         median_score=facts.median_score,
     )
-    meta["extra"] = {"tracking": info.to_dict(), "smoother": opt.smoother.info(src.fps)}
+    meta["extra"] = {"tracking": info.to_dict(), "smoother": smoother_meta}
     out = data.copy()
     if not mm_known:
         for c in out.columns:
@@ -1889,7 +1890,7 @@ def _nothing_found(
     cols = ("x_px", "y_px", "angle_deg", "x_mm", vname, aname)
     data = pd.DataFrame({"frame": frames, "t_s": t_s, **{c: np.zeros(n) for c in cols}})
     if n >= 2:  # the kinematic columns any track has (computed on a still track, then null)
-        for c, v in _segment_kinematics(data, np.zeros(n, int), opt, bl_mm or 1.0).items():
+        for c, v in _segment_kinematics(data, np.zeros(n, int), bl_mm or 1.0, Smoother(), opt.view).items():
             data[c] = v
     data.loc[:, [c for c in data.columns if c not in ("frame", "t_s")]] = np.nan
     data["area_px"] = np.nan
@@ -1925,7 +1926,7 @@ def _nothing_found(
             else "blob centroid (centroid of the segmented region)"
         ),
         "background_frames": int(buf_len),
-        "smoother": opt.smoother.info(src.fps),
+        "smoother": (opt.smoother or Smoother()).info(src.fps),
         "background": opt.background,
         "faint": opt.faint,
     }
@@ -1960,19 +1961,41 @@ def _nothing_found(
         body_length_mm=bl_mm if mm_known else None,
         robot=robot.name if robot_target else None,
         provenance=[{"file": str(path), "tool": "trackkit track"}],
-        extra={"tracking": info.to_dict(), "smoother": opt.smoother.info(src.fps)},
+        extra={"tracking": info.to_dict(), "smoother": (opt.smoother or Smoother()).info(src.fps)},
     )
     return TrackResult(make_trial(data, origin=str(path), **meta), metrics, info, B)
 
 
-def _segment_kinematics(data: pd.DataFrame, seg: np.ndarray, opt: TrackOptions, bl: float) -> dict:
+def _metrics_smoother(
+    data: pd.DataFrame, seg: np.ndarray, opt: TrackOptions, fps: float
+) -> tuple[Smoother, dict]:
+    """The smoother of the track's derivatives and metrics, and its metadata (``smoother`` in metrics.json).
+
+    The window given, else the one :func:`~trackkit.analysis.kinematics.auto_smoother` chooses from
+    the position noise of the longest segment (one window for every segment and metric).
+    """
+    if opt.smoother is not None:
+        return opt.smoother, {**opt.smoother.info(fps), "window_from": "given"}
+    ids, counts = np.unique(seg[seg >= 0], return_counts=True)
+    if not len(ids):
+        return Smoother(), {**Smoother().info(fps), "window_from": "default (no track segment)"}
+    part = data[seg == ids[int(np.argmax(counts))]]
+    vname = "z_mm" if opt.view == "side" else "y_mm"
+    t = part["t_s"].to_numpy(float)
+    sm, why = auto_smoother(t, [part["x_mm"].to_numpy(float), part[vname].to_numpy(float)])
+    return sm, {**sm.info(fps), **why}
+
+
+def _segment_kinematics(
+    data: pd.DataFrame, seg: np.ndarray, bl: float, smoother: Smoother, view: str
+) -> dict:
     cols: dict[str, np.ndarray] = {}
     for s in np.unique(seg[seg >= 0]):
         m = seg == s
         if m.sum() < 2:
             continue
-        part = make_trial(data[m].reset_index(drop=True), view=opt.view)
-        kin = kinematics(part, body_length_mm=bl, smoother=opt.smoother)
+        part = make_trial(data[m].reset_index(drop=True), view=view)
+        kin = kinematics(part, body_length_mm=bl, smoother=smoother)
         for c in kin.columns:
             if c.endswith(("_m_s", "_bl_s", "_deg_s")):
                 cols.setdefault(c, np.full(len(data), np.nan))[m] = kin[c].to_numpy()
@@ -1980,14 +2003,23 @@ def _segment_kinematics(data: pd.DataFrame, seg: np.ndarray, opt: TrackOptions, 
 
 
 def _metrics(
-    trial: Trial, seg: np.ndarray, opt: TrackOptions, bl: float, wl, mm_known: bool, outline_mm=None
+    trial: Trial,
+    seg: np.ndarray,
+    opt: TrackOptions,
+    bl: float,
+    wl,
+    mm_known: bool,
+    outline_mm=None,
+    smoother: Smoother | None = None,
 ) -> dict:
     ids, counts = np.unique(seg[seg >= 0], return_counts=True)
     longest = ids[int(np.argmax(counts))]
-    if opt.smoother != Smoother() and opt.smoother.window > counts.max():  # a chosen window is never clamped
+    sm = smoother or opt.smoother or Smoother()
+    given = opt.smoother if opt.smoother != Smoother() else None  # the default 9 may be cut down
+    if given is not None and given.window > counts.max():  # a chosen window is never clamped
         raise InputError(
             f"smoothing window: expected at most {int(counts.max())} samples (the longest track segment), "
-            f"found {opt.smoother.window} (a longer window would be cut down to the segment: one polynomial)"
+            f"found {given.window} (a longer window would be cut down to the segment: one polynomial)"
         )
     part = make_trial(trial.data[seg == longest].reset_index(drop=True), meta=trial.meta)
     if opt.view == "side":
@@ -1995,7 +2027,7 @@ def _metrics(
             part,
             body_length_mm=bl,
             waterline_z_mm=0.0 if wl is not None else None,
-            smoother=opt.smoother,
+            smoother=sm,
             outline_mm=outline_mm,
         )
         if not mm_known:
@@ -2005,7 +2037,7 @@ def _metrics(
             m.pop("pitch_at_exit_deg", None)
             m["definitions"].pop("pitch_at_exit_deg", None)
     else:
-        m = top_metrics(part, body_length_mm=bl, smoother=opt.smoother)
+        m = top_metrics(part, body_length_mm=bl, smoother=sm)
         if not mm_known:
             m["definitions"]["units"] = "no scale: body length measured in pixels from the video"
     m["definitions"]["segment"] = "metrics use the longest continuous track segment"
