@@ -365,6 +365,38 @@ def _scene_summary(row: dict, wrong_px: float) -> dict:
     }
 
 
+def metric_table(rows: list[dict]) -> tuple[dict, str]:
+    """Per #5 metric: checked, within tolerance, not measured, and the median error of the measured
+    (relative metrics in %, the others in their unit); JSON-able dict and markdown."""
+    out: dict[str, dict] = {}
+    for key in dict.fromkeys(k for view in TOLERANCES.values() for k in view):
+        checks = [r["metrics"][key] for r in rows if key in r.get("metrics", {})]
+        if not checks:
+            continue
+        rel = any(TOLERANCES[v].get(key, ("abs",))[0] == "rel" for v in TOLERANCES)
+        errs = [c["error"] / abs(c["truth"]) * (100.0 if rel else 1.0) for c in checks
+                if c["error"] is not None and np.isfinite(c["error"])]  # fmt: skip
+        out[key] = {
+            "checked": len(checks),
+            "within_tolerance": sum(bool(c["ok"]) for c in checks),
+            "not_measured": len(checks) - len(errs),
+            "median_error": float(np.median(errs)) if errs else math.nan,
+            "median_abs_error": float(np.median(np.abs(errs))) if errs else math.nan,
+            "error_unit": "%" if rel else ("deg" if key.endswith("_deg") else "BL"),
+        }
+    md = [
+        "| metric | within tol. / checked | not measured | median error | median abs. error |",
+        "|---|---|---|---|---|",
+    ]
+    for key, m in out.items():
+        unit = m["error_unit"]
+        md.append(
+            f"| {key} | {m['within_tolerance']} / {m['checked']} | {m['not_measured']} "
+            f"| {_fmt(m['median_error'])} {unit} | {_fmt(m['median_abs_error'])} {unit} |"
+        )
+    return out, "\n".join(md)
+
+
 def _fmt(x: float, nd: int = 2) -> str:
     return "—" if not np.isfinite(x) else f"{x:.{nd}f}"
 
@@ -507,6 +539,7 @@ def main(argv: list[str] | None = None) -> int:
         "frames": sum(r["s"]["frames"] for r in rows),
         "metrics_ok": sum(r["s"]["metrics_ok"] for r in rows),
         "metrics_checked": sum(r["s"]["metrics_checked"] for r in rows),
+        "per_metric": metric_table(rows)[0],
         "wall_s": time.perf_counter() - t_start,
     }
     md = (_blob_markdown if blob else _robot_markdown)(rows, summary, args, (w, h), md_tables)
@@ -555,6 +588,10 @@ def _robot_markdown(rows: list[dict], summary: dict, args, size: tuple[int, int]
             f"- wrong-lock frames flagged ok: {summary['wrong_lock_ok_frames']} / {summary['frames']}",
             f"- metrics within the #5 tolerances: {summary['metrics_ok']} / {summary['metrics_checked']}",
             f"- tracker errors (exceptions): {summary['scenes_with_tracker_error']}",
+            "",
+            "## Per metric (#5 tolerances)",
+            "",
+            metric_table(rows)[1],
             "",
             "## Per nuisance",
             "",

@@ -19,6 +19,7 @@ from trackkit.analysis.kinematics import (
     derivative_noise_gain,
     noise_sigma,
     smooth_series,
+    speed_noise_warning,
 )
 from trackkit.analysis.leap import leap_metrics
 from trackkit.analysis.swim import swim_metrics
@@ -141,3 +142,14 @@ def test_leap_metrics_hold_with_the_automatic_window():
             assert m["exit_speed_m_s"] == pytest.approx(truth["exit_speed_m_s"], rel=0.03)
         max_ok += bool(abs(m["max_speed_bl_s"] - truth["max_speed_bl_s"]) <= 0.02 * truth["max_speed_bl_s"])
     assert max_ok >= 9, max_ok
+
+
+def test_speed_noise_above_the_tolerance_is_warned():
+    """60 fps, 100 mm/s, 1 mm of noise: even 7 samples (117 ms) leave more than 2 % of speed noise."""
+    t = np.arange(120) / 60.0
+    rng = np.random.default_rng(4)
+    noisy, why = auto_smoother(t, [100.0 * t + rng.normal(0.0, 1.0, len(t)), 0.0 * t])
+    assert why["speed_noise"] > 0.02 * why["median_speed"]
+    assert "speeds uncertain" in speed_noise_warning(why)
+    _, clean = auto_smoother(t, [100.0 * t + rng.normal(0.0, 0.01, len(t)), 0.0 * t])
+    assert speed_noise_warning(clean) is None

@@ -231,6 +231,33 @@ def auto_smoother(
     return Smoother(window=window, polyorder=polyorder), info
 
 
+SPEED_NOISE_WARN_FRACTION = 0.02
+"""Speed noise (1 sigma) above which :func:`speed_noise_warning` warns (the #5 tolerance on a max speed)."""
+
+
+def speed_noise_warning(why: dict, limit: float = SPEED_NOISE_WARN_FRACTION) -> str | None:
+    """A warning when the speed noise :func:`auto_smoother` left is above ``limit`` of the median speed.
+
+    The noise is that of the white part of the position error only, so the speeds are uncertain by
+    at least that much; None when it is below (or unknown).
+
+    Examples
+    --------
+    >>> speed_noise_warning({"speed_noise": 9.0, "median_speed": 300.0, "max_window_ms": 100.0})[:36]
+    'speeds uncertain: their noise is 3.0'
+    >>> speed_noise_warning({"speed_noise": 1.0, "median_speed": 300.0}) is None
+    True
+    """
+    noise, speed = why.get("speed_noise", math.nan), why.get("median_speed", math.nan)
+    if not (np.isfinite(noise) and np.isfinite(speed) and speed > 0 and noise > limit * speed):
+        return None
+    return (
+        f"speeds uncertain: their noise is {100.0 * noise / speed:.1f} % of the median speed even with the "
+        f"longest smoothing window ({why.get('max_window_ms', math.nan):g} ms); max_speed_bl_s and the "
+        "rates may be off by at least that much"
+    )
+
+
 def smoother_info(smoother: Smoother | None = None, rate_hz: float | None = None) -> dict:
     """Describe a smoother (default when None) for metadata."""
     return (smoother or Smoother()).info(rate_hz)

@@ -66,7 +66,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from trackkit.analysis.kinematics import Smoother, auto_smoother, kinematics
+from trackkit.analysis.kinematics import Smoother, auto_smoother, kinematics, speed_noise_warning
 from trackkit.analysis.leap import side_metrics
 from trackkit.analysis.swim import top_metrics
 from trackkit.config import Robot
@@ -1765,6 +1765,9 @@ def _finish(
     )
     bl_units = bl_mm if mm_known and bl_mm else (body_px / s_mm)
     smoother, smoother_meta = _metrics_smoother(data, seg, opt, src.fps)
+    noisy = None if nofit else speed_noise_warning(smoother_meta)
+    if noisy:
+        warnings.append(noisy)
     kin_cols = _segment_kinematics(data, seg, bl_units, smoother, opt.view)
     for c, v in kin_cols.items():
         data[c] = v
