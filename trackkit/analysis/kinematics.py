@@ -144,6 +144,19 @@ def noise_sigma(y: np.ndarray, order: int = 3) -> float:
     return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(math.comb(2 * order, order)))
 
 
+def _derivative_rows(window: int, polyorder: int) -> np.ndarray:
+    """(window, window) weights of the smoothed first derivative at each offset of one window, unit spacing.
+
+    Row ``k`` gives the derivative at offset ``k - window // 2`` of the polynomial fitted to the
+    window: the centre row is the interior filter, the others the end rows of :func:`_savgol_uniform`.
+    """
+    half = window // 2
+    x = np.arange(-half, half + 1, dtype=float) / half
+    coef_of = np.linalg.pinv(np.vander(x, polyorder + 1, increasing=True))
+    js = np.arange(polyorder + 1)
+    return np.asarray((js * x[:, None] ** np.clip(js - 1, 0, None)) @ coef_of / half)
+
+
 @functools.lru_cache(maxsize=256)
 def derivative_noise_gain(window: int, polyorder: int = DEFAULT_POLYORDER) -> float:
     """Largest standard deviation of the smoothed first derivative per unit white noise, unit spacing.
@@ -157,12 +170,53 @@ def derivative_noise_gain(window: int, polyorder: int = DEFAULT_POLYORDER) -> fl
     >>> round(derivative_noise_gain(9), 3), round(derivative_noise_gain(41), 3)
     (1.069, 0.125)
     """
-    half = window // 2
-    x = np.arange(-half, half + 1, dtype=float) / half
-    coef_of = np.linalg.pinv(np.vander(x, polyorder + 1, increasing=True))
-    js = np.arange(polyorder + 1)
-    rows = (js * x[:, None] ** np.clip(js - 1, 0, None)) @ coef_of / half  # d/dx at each offset, per sample
+    rows = _derivative_rows(window, polyorder)
     return float(np.sqrt((rows**2).sum(axis=1)).max())
+
+
+def speed_uncertainty(
+    t_s: np.ndarray,
+    positions: list[np.ndarray],
+    smoother: Smoother,
+    *,
+    reference_ms: float = AUTO_MAX_WINDOW_MS,
+) -> float:
+    """1-sigma uncertainty of a smoothed speed from the residuals of the positions, white or not.
+
+    The residuals of each coordinate about its fit with a ``reference_ms`` window (at least the
+    smoother's) are taken as the error: their autocovariance, up to the window's length, is
+    propagated through the smoother's derivative rows (the worst one, as in
+    :func:`derivative_noise_gain`). A slow wander of a tracked point, which white-noise estimates
+    miss, is in it; so is any motion the reference cubic does not follow (an upper bound there).
+    The largest over the coordinates, per second in the positions' unit; NaN with too few samples.
+
+    Examples
+    --------
+    >>> t = np.arange(400) / 400.0
+    >>> rng = np.random.default_rng(2)            # 0.09 mm of wander, correlated over 21 samples
+    >>> wander = np.convolve(rng.normal(0.0, 0.1, 420), np.ones(21) / np.sqrt(21), "valid")[:400]
+    >>> sm, why = auto_smoother(t, [300.0 * t + wander])
+    >>> round(why["speed_noise"], 1), round(speed_uncertainty(t, [300.0 * t + wander], sm), 1)
+    (1.4, 4.5)
+    """
+    t = np.asarray(t_s, dtype=float)
+    n, window = len(t), smoother.window
+    if n < 2 * window or not t[-1] > t[0]:
+        return math.nan
+    rate = (n - 1) / (t[-1] - t[0])
+    reference = Smoother.from_ms(reference_ms, rate, polyorder=smoother.polyorder)
+    if reference.window < window:
+        reference = smoother
+    rows = _derivative_rows(window, smoother.polyorder)
+    lags = np.abs(np.subtract.outer(np.arange(window), np.arange(window)))
+    worst = 0.0
+    for y in positions:
+        yf = _fill_nan(t, np.asarray(y, dtype=float))
+        res = yf - smooth_series(t, yf, smoother=reference)
+        res = res - res.mean()
+        acov = np.array([np.dot(res[: n - k], res[k:]) / n for k in range(window)])
+        worst = max(worst, float(np.max(np.einsum("ri,ij,rj->r", rows, acov[lags], rows))))
+    return float(math.sqrt(max(worst, 0.0)) * rate)
 
 
 def auto_smoother(
@@ -188,8 +242,10 @@ def auto_smoother(
     is then larger than asked (it is reported).
 
     Returns the :class:`Smoother` and a dict for metadata: ``window_from``, ``position_noise``
-    (in the positions' unit), ``speed_noise`` (per second, the chosen window's worst sample),
-    ``median_speed``, ``speed_noise_fraction``, ``max_window_ms``.
+    (in the positions' unit), ``speed_noise`` (per second, the chosen window's worst sample, from
+    the white noise), ``speed_uncertainty`` (the same from the residuals, white or not:
+    :func:`speed_uncertainty`, at least ``speed_noise``), ``median_speed``,
+    ``speed_noise_fraction``, ``max_window_ms``.
 
     Examples
     --------
@@ -223,12 +279,17 @@ def auto_smoother(
     gain = derivative_noise_gain
     while window + 2 <= top and sigma * gain(window, polyorder) * rate > speed_noise_fraction * v_ref:
         window += 2
+    chosen = Smoother(window=window, polyorder=polyorder)
     info.update(
         position_noise=sigma,
         speed_noise=float(sigma * gain(window, polyorder) * rate),
+        speed_uncertainty=max(  # at least the white noise's (residuals about a fit are a little smaller)
+            float(sigma * gain(window, polyorder) * rate),
+            speed_uncertainty(t, ys, chosen, reference_ms=max_window_ms),
+        ),
         median_speed=v_ref,
     )
-    return Smoother(window=window, polyorder=polyorder), info
+    return chosen, info
 
 
 SPEED_NOISE_WARN_FRACTION = 0.02
