@@ -122,7 +122,10 @@ def test_track_gives_trial_metrics_and_quality_of_the_bundled_video():
     with pytest.raises(InputError, match="TrackOptions fields"):
         tk.track("side_leap", no_such_option=1)
     same = tk.compare(result, result)  # a TrackResult is a side of a comparison
-    assert same.to_dict()["metrics"]["leap_height_bl"]["a"] == pytest.approx(result.metrics["leap_height_bl"])
+    # compare recomputes both sides with one fixed smoother (9 samples); the track's own metrics use
+    # the window chosen from its noise: the apex differs by 1e-5 BL here
+    a = same.to_dict()["metrics"]["leap_height_bl"]["a"]
+    assert a == pytest.approx(result.metrics["leap_height_bl"], abs=1e-3)
 
 
 def test_dyno_and_bseries_adapters_match_the_library():

@@ -153,3 +153,22 @@ def test_speed_noise_above_the_tolerance_is_warned():
     assert "speeds uncertain" in speed_noise_warning(why)
     _, clean = auto_smoother(t, [100.0 * t + rng.normal(0.0, 0.01, len(t)), 0.0 * t])
     assert speed_noise_warning(clean) is None
+
+
+def test_a_fast_turn_keeps_a_window_short_enough_to_follow_it():
+    """A 100 deg turn whose rate is a 5 ms Gaussian pulse (8,000 deg/s) at 1000 fps, on a slow, noisy
+    path: noise alone asks for the 100 ms cap and flattens the peak; with the heading among the
+    ``rates`` (Lepski's rule) the window stays short and the peak rate within 10 %."""
+    rng = np.random.default_rng(8)
+    t = np.arange(200) / 1000.0
+    width = 0.005
+    true_rate = 100.0 / (math.sqrt(2 * math.pi) * width) * np.exp(-0.5 * ((t - 0.1) / width) ** 2)
+    heading = 100.0 * 0.5 * (1 + np.vectorize(math.erf)((t - 0.1) / (width * math.sqrt(2))))
+    heading = heading + rng.normal(0.0, 0.3, len(t))
+    path = [50.0 * t + rng.normal(0.0, 0.05, len(t)), rng.normal(0.0, 0.05, len(t))]
+    blind, _ = auto_smoother(t, path)
+    sm, why = auto_smoother(t, path, rates=[heading])
+    assert blind.window == 99 and sm.window <= 25 and "follow the motion" in why["window_from"]  # measured 19
+    peak = true_rate.max()
+    assert float(np.max(smooth_series(t, heading, smoother=sm, deriv=1))) == pytest.approx(peak, rel=0.1)
+    assert float(np.max(smooth_series(t, heading, smoother=blind, deriv=1))) < 0.5 * peak

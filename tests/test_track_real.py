@@ -46,6 +46,9 @@ def test_zebrafish_escape_tracked_in_every_frame():
     assert np.max(np.abs(np.diff(heading))) < 90.0
     m = result.metrics
     assert m["max_turn_rate_deg_s"] > 1000.0  # a C-start turns at thousands of degrees per second
+    # the automatic window follows the turn (11 samples, 21,500 deg/s measured; 9 samples: 24,400):
+    # the 97 samples the position noise alone asks for flattened it to 5,600
+    assert m["max_turn_rate_deg_s"] > 15000.0 and result.info.smoother["window_samples"] <= 21
     assert m["max_speed_bl_s"] > 5.0
     assert 60 < result.info.body_length_px < 140  # about 100 px
     assert np.isnan(d["x_mm"]).all() and result.info.px_per_mm is None  # no scale: BL units only

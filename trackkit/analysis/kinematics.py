@@ -56,6 +56,14 @@ of a noisy speed series (about 2-3 sigma above the truth) stays inside it."""
 AUTO_MIN_WINDOW = 7
 """Fewest samples of the automatic window (a 7-sample cubic still smooths; 5 hardly does)."""
 
+AUTO_BIAS_K = 8.0
+"""Lepski's rule of the automatic window: a longer window's derivative may differ from a shorter one's by
+at most this many times the sum of their white-noise stds. White noise stays below about 3; the
+tracker's slow wander of the reference point (2-8 times its white noise on the scorecard's scenes)
+mostly stays below 8 (at 3 and 5 it shortened the windows of tracked scenes enough to cost more max
+speeds than it saved); a real event that a longer window flattens goes far beyond it (a larval
+zebrafish's C-start: 24,400 deg/s with 9 samples, 5,600 with the 97 the noise alone asks for)."""
+
 AUTO_MAX_WINDOW_MS = 100.0
 """Longest automatic window, ms: the robot's fastest speed changes (the exit burst lasts about
 60 ms, a turn's rate pulse 80-200 ms) are still followed by a cubic over 100 ms."""
@@ -219,6 +227,51 @@ def speed_uncertainty(
     return float(math.sqrt(max(worst, 0.0)) * rate)
 
 
+def _row_noise(window: int, polyorder: int, n: int) -> np.ndarray:
+    """Per-sample std of the smoothed first derivative of ``n`` samples of unit white noise, unit spacing."""
+    norms = np.sqrt((_derivative_rows(window, polyorder) ** 2).sum(axis=1))
+    half = window // 2
+    out = np.full(n, norms[half])
+    out[:half], out[n - half :] = norms[:half], norms[half + 1 :]
+    return out
+
+
+def _longest_followed(
+    t: np.ndarray, series: list[np.ndarray], *, least: int, longest: int, polyorder: int, k_sigma: float
+) -> int:
+    """The longest window (``least`` to ``longest`` samples) whose derivatives agree with every shorter one's.
+
+    A ladder of odd windows (about 25 % apart, ``longest`` the last): a window is kept while, for every
+    series and every sample, its derivative differs from each shorter window's by at most ``k_sigma``
+    times the sum of the two noise stds (white noise of :func:`noise_sigma`; exact data, sigma 0,
+    keeps ``least``). The first window that disagrees, and every longer one, is refused.
+    """
+    n = len(t)
+    if longest <= least or n < least:
+        return min(longest, least)
+    ladder = [least]
+    while ladder[-1] < longest:
+        nxt = max(ladder[-1] + 2, int(round(ladder[-1] * 1.25)) // 2 * 2 + 1)
+        ladder.append(min(nxt, longest))
+    dt = (t[-1] - t[0]) / (n - 1)
+    sigmas = [noise_sigma(y) for y in series]
+    kept: list[tuple[list[np.ndarray], np.ndarray]] = []  # (derivatives per series, noise per unit sigma)
+    chosen = least
+    for window in ladder:
+        if window > (n if n % 2 else n - 1):
+            break
+        sm = Smoother(window=window, polyorder=polyorder)
+        ders = [smooth_series(t, y, smoother=sm, deriv=1) for y in series]
+        unit = _row_noise(window, polyorder, n) / dt
+        for prev_ders, prev_unit in kept:
+            for d, p, s in zip(ders, prev_ders, sigmas, strict=True):
+                if np.any(np.abs(d - p) > k_sigma * s * (unit + prev_unit)):
+                    return chosen
+        kept.append((ders, unit))
+        chosen = window
+    return chosen
+
+
 def auto_smoother(
     t_s: np.ndarray,
     positions: list[np.ndarray],
@@ -227,6 +280,7 @@ def auto_smoother(
     speed_noise_fraction: float = AUTO_SPEED_NOISE_FRACTION,
     min_window: int = AUTO_MIN_WINDOW,
     max_window_ms: float = AUTO_MAX_WINDOW_MS,
+    rates: list[np.ndarray] | tuple = (),
 ) -> tuple[Smoother, dict]:
     """The smoother whose window holds the speed noise of this track; and what it was chosen from.
 
@@ -237,6 +291,14 @@ def auto_smoother(
     median speed (smoothed with the default 9 samples), and at most ``max_window_ms`` long
     (never fewer than ``min_window`` samples) and no longer than the track. Uniform sample times
     are assumed for the rate (the mean spacing is used otherwise).
+
+    The window must also follow the motion (:func:`_longest_followed`, Lepski's rule): going up a
+    ladder of windows to the one above, each window's derivative of every position and of each
+    series in ``rates`` (e.g. the heading, whose rate is a metric too) must agree, at every
+    sample, with that of every shorter window within :data:`AUTO_BIAS_K` times the sum of their
+    noise; the longest that does is taken. A fast event (a fish's C-start turning at 20,000 °/s
+    over 20 ms) so keeps a short window, where noise alone would have chosen a long one and
+    flattened it.
 
     With 0.1 mm of noise the 100 ms cap (49 samples at 500 fps) is reached, and the speed noise
     is then larger than asked (it is reported).
@@ -279,9 +341,16 @@ def auto_smoother(
     gain = derivative_noise_gain
     while window + 2 <= top and sigma * gain(window, polyorder) * rate > speed_noise_fraction * v_ref:
         window += 2
+    followed = _longest_followed(t, ys + [_fill_nan(t, np.asarray(a, dtype=float)) for a in rates],
+                                 least=max(min_window if min_window % 2 else min_window + 1, least),
+                                 longest=window, polyorder=polyorder, k_sigma=AUTO_BIAS_K)  # fmt: skip
+    if followed < window:
+        info["window_from"] = "position noise, shortened where a longer window would not follow the motion"
+        window = followed
     chosen = Smoother(window=window, polyorder=polyorder)
     info.update(
         position_noise=sigma,
+        window_ms=1e3 * window / rate,
         speed_noise=float(sigma * gain(window, polyorder) * rate),
         speed_uncertainty=max(  # at least the white noise's (residuals about a fit are a little smaller)
             float(sigma * gain(window, polyorder) * rate),
@@ -304,7 +373,7 @@ def speed_noise_warning(why: dict, limit: float = SPEED_NOISE_WARN_FRACTION) -> 
 
     Examples
     --------
-    >>> speed_noise_warning({"speed_noise": 9.0, "median_speed": 300.0, "max_window_ms": 100.0})[:36]
+    >>> speed_noise_warning({"speed_noise": 9.0, "median_speed": 300.0, "window_ms": 98.0})[:36]
     'speeds uncertain: their noise is 3.0'
     >>> speed_noise_warning({"speed_noise": 1.0, "median_speed": 300.0}) is None
     True
@@ -313,9 +382,10 @@ def speed_noise_warning(why: dict, limit: float = SPEED_NOISE_WARN_FRACTION) -> 
     if not (np.isfinite(noise) and np.isfinite(speed) and speed > 0 and noise > limit * speed):
         return None
     return (
-        f"speeds uncertain: their noise is {100.0 * noise / speed:.1f} % of the median speed even with the "
-        f"longest smoothing window ({why.get('max_window_ms', math.nan):g} ms); max_speed_bl_s and the "
-        "rates may be off by at least that much"
+        f"speeds uncertain: their noise is {100.0 * noise / speed:.1f} % of the median speed with the "
+        f"longest smoothing window the motion allows ({why.get('window_ms', math.nan):.3g} ms, at most "
+        f"{why.get('max_window_ms', math.nan):g}); max_speed_bl_s and the rates may be off by at least "
+        "that much"
     )
 
 

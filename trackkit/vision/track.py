@@ -1975,7 +1975,8 @@ def _metrics_smoother(
     """The smoother of the track's derivatives and metrics, and its metadata (``smoother`` in metrics.json).
 
     The window given, else the one :func:`~trackkit.analysis.kinematics.auto_smoother` chooses from
-    the position noise of the longest segment (one window for every segment and metric).
+    the position noise of the longest segment, short enough to follow its positions and its angle
+    (one window for every segment and metric).
     """
     if opt.smoother is not None:
         return opt.smoother, {**opt.smoother.info(fps), "window_from": "given"}
@@ -1983,9 +1984,10 @@ def _metrics_smoother(
     if not len(ids):
         return Smoother(), {**Smoother().info(fps), "window_from": "default (no track segment)"}
     part = data[seg == ids[int(np.argmax(counts))]]
-    vname = "z_mm" if opt.view == "side" else "y_mm"
+    vname, aname = ("z_mm", "pitch_deg") if opt.view == "side" else ("y_mm", "heading_deg")
     t = part["t_s"].to_numpy(float)
-    sm, why = auto_smoother(t, [part["x_mm"].to_numpy(float), part[vname].to_numpy(float)])
+    positions = [part["x_mm"].to_numpy(float), part[vname].to_numpy(float)]
+    sm, why = auto_smoother(t, positions, rates=[part[aname].to_numpy(float)])  # the angle's rate is a metric
     return sm, {**sm.info(fps), **why}
 
 
