@@ -158,11 +158,9 @@ def _derivative_rows(window: int, polyorder: int) -> np.ndarray:
     Row ``k`` gives the derivative at offset ``k - window // 2`` of the polynomial fitted to the
     window: the centre row is the interior filter, the others the end rows of :func:`_savgol_uniform`.
     """
-    half = window // 2
-    x = np.arange(-half, half + 1, dtype=float) / half
-    coef_of = np.linalg.pinv(np.vander(x, polyorder + 1, increasing=True))
+    x, coef_of = _window_fit(window, polyorder)
     js = np.arange(polyorder + 1)
-    return np.asarray((js * x[:, None] ** np.clip(js - 1, 0, None)) @ coef_of / half)
+    return np.asarray((js * x[:, None] ** np.clip(js - 1, 0, None)) @ coef_of / (window // 2))
 
 
 @functools.lru_cache(maxsize=256)
@@ -223,7 +221,7 @@ def speed_uncertainty(
         res = yf - smooth_series(t, yf, smoother=reference)
         res = res - res.mean()
         acov = np.array([np.dot(res[: n - k], res[k:]) / n for k in range(window)])
-        worst = max(worst, float(np.max(np.einsum("ri,ij,rj->r", rows, acov[lags], rows))))
+        worst = max(worst, float(np.max(((rows @ acov[lags]) * rows).sum(axis=1))))
     return float(math.sqrt(max(worst, 0.0)) * rate)
 
 
@@ -452,6 +450,17 @@ def smooth_series(
     return _local_fit(t, y, window, order, deriv)
 
 
+@functools.lru_cache(maxsize=256)
+def _window_fit(window: int, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets of a window scaled to -1..1 (conditioning) and the matrix from its values to the
+    coefficients of the least-squares polynomial of degree ``order`` (read-only, cached)."""
+    half = window // 2
+    x = np.arange(-half, half + 1, dtype=float) / max(half, 1)
+    coef_of = np.linalg.pinv(np.vander(x, order + 1, increasing=True))
+    x.flags.writeable = coef_of.flags.writeable = False
+    return x, coef_of
+
+
 def _savgol_uniform(y: np.ndarray, window: int, order: int, deriv: int, dt: float) -> np.ndarray:
     """Savitzky–Golay on uniform samples: the least-squares polynomial of each centred window
     (``scipy.signal.savgol_filter(y, window, order, deriv, delta=dt, mode="interp")``).
@@ -467,8 +476,7 @@ def _savgol_uniform(y: np.ndarray, window: int, order: int, deriv: int, dt: floa
     [0.0, 4.0, 8.0, 12.0, 16.0, 20.0, 24.0]
     """
     n, half = len(y), window // 2
-    x = np.arange(-half, half + 1, dtype=float) / max(half, 1)  # offsets scaled to -1..1 (conditioning)
-    coef_of = np.linalg.pinv(np.vander(x, order + 1, increasing=True))  # window values -> coefficients
+    x, coef_of = _window_fit(window, order)
     # the deriv-th derivative at offset x of sum_j a_j x^j, per coefficient j
     js = np.arange(order + 1)
     falling = np.array([math.perm(int(j), deriv) for j in js], dtype=float)
