@@ -172,3 +172,12 @@ def test_a_fast_turn_keeps_a_window_short_enough_to_follow_it():
     peak = true_rate.max()
     assert float(np.max(smooth_series(t, heading, smoother=sm, deriv=1))) == pytest.approx(peak, rel=0.1)
     assert float(np.max(smooth_series(t, heading, smoother=blind, deriv=1))) < 0.5 * peak
+
+
+def test_a_constant_angle_does_not_shorten_the_window():
+    """A blob whose axis never turns: its angle's derivatives agree to rounding, which is not motion."""
+    t = np.arange(300) / 500.0
+    x = 300.0 * t + np.random.default_rng(5).normal(0.0, 0.1, len(t))
+    free, _ = auto_smoother(t, [x, 0.0 * t])
+    fixed, _ = auto_smoother(t, [x, 0.0 * t], rates=[np.full(len(t), 37.0)])
+    assert fixed.window == free.window == 49

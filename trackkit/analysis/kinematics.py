@@ -252,7 +252,7 @@ def _longest_followed(
         nxt = max(ladder[-1] + 2, int(round(ladder[-1] * 1.25)) // 2 * 2 + 1)
         ladder.append(min(nxt, longest))
     dt = (t[-1] - t[0]) / (n - 1)
-    sigmas = [noise_sigma(y) for y in series]
+    sigmas = [max(noise_sigma(y), 1e-9 * max(float(np.ptp(y)), 1.0)) for y in series]  # rounding
     kept: list[tuple[list[np.ndarray], np.ndarray]] = []  # (derivatives per series, noise per unit sigma)
     chosen = least
     for window in ladder:
