@@ -53,8 +53,11 @@ AUTO_SPEED_NOISE_FRACTION = 0.005
 of the median speed: a quarter of the #5 tolerance on a maximum speed (2 %), so that the maximum
 of a noisy speed series (about 2-3 sigma above the truth) stays inside it."""
 
-AUTO_MIN_WINDOW = 7
-"""Fewest samples of the automatic window (a 7-sample cubic still smooths; 5 hardly does)."""
+AUTO_MIN_WINDOW = DEFAULT_WINDOW
+"""Fewest samples of the automatic window: the fixed default's 9, which it only ever lengthens (at low
+frame rates the 100 ms cap would otherwise leave 7 or 5 samples, more noise than the fixed window; and
+where Lepski's rule went below 9 on the scorecard's pitch-ups and leaps, the shorter window's noise cost
+more maximum speeds than the motion it followed)."""
 
 AUTO_BIAS_K = 8.0
 """Lepski's rule of the automatic window: a longer window's derivative may differ from a shorter one's by
@@ -324,7 +327,7 @@ def auto_smoother(
         "speed_noise_fraction": speed_noise_fraction,
         "max_window_ms": max_window_ms,
     }
-    if n < 3 or not t[-1] > t[0]:
+    if n < 3 or not t[-1] > t[0] or any(np.isfinite(np.asarray(y, dtype=float)).sum() < 3 for y in positions):
         info.update(window_from="too few samples: the default window", position_noise=math.nan)
         return Smoother(polyorder=polyorder), info
     rate = (n - 1) / (t[-1] - t[0])
