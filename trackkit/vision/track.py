@@ -1832,6 +1832,10 @@ def _finish(
 
             outline = hull_outline_mm(robot.hull.side)
         metrics = _metrics(trial_units, seg, opt, bl_units, wl, mm_known, outline, smoother)
+        metrics["definitions"]["smoothing_window"] = (
+            f"{smoother.window} samples, cubic: {smoother_meta['window_from']} "
+            "(tracking.smoother: the noise and speed uncertainty it was chosen from)"
+        )
     if nofit:
         warnings.append(
             f"no frame fits the target (median fit score {float(np.nanmedian(fit_score)):.2f}): "
