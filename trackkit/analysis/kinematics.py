@@ -29,7 +29,9 @@ from the white position noise measured on the track (:func:`noise_sigma`), is at
 :data:`AUTO_MIN_WINDOW` samples and :data:`AUTO_MAX_WINDOW_MS`. A fixed number of
 samples lets the noise of a speed grow with the frame rate (its maximum then comes out
 high: 2–9 % at 500–800 fps with 9 samples); a fixed time lets it grow with the position
-noise; this window holds the speed noise itself.
+noise; this window holds the speed noise itself, and is shortened (never below 9) where
+a longer one would not follow the motion (Lepski's rule, :data:`AUTO_BIAS_K`).
+:func:`speed_uncertainty` gives a speed's error from the residuals, white or not.
 """
 
 from __future__ import annotations
