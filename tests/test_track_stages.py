@@ -209,3 +209,26 @@ def test_associate_takes_the_robot_not_nearer_clutter_of_the_wrong_size():
         and math.hypot(tr.blobs[-1].x_px - robot_c.x_px, tr.blobs[-1].y_px - robot_c.y_px) < 3
     )
     assert tr.fits[-1] > 0.8
+
+
+# ----------------------------------------------------------------------------- background
+def test_background_of_a_video_longer_than_the_buffer_comes_from_the_whole_video(tmp_path, monkeypatch):
+    """From the first frame too: not the leading frames the buffer holds (issue #10)."""
+    import cv2
+
+    import trackkit.vision.track as track_module
+    from trackkit.vision.sequence import open_source
+
+    path = tmp_path / "ramp.avi"
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (32, 24), isColor=False)
+    for k in range(80):
+        w.write(np.full((24, 32), 3 * k, np.uint8))  # the frame index, as a grey level
+    w.release()
+    monkeypatch.setattr(track_module, "buffer_frames", lambda w, h, total: 10)
+    t = Tracker(TrackOptions(view="top", target="blob", polarity="dark", waterline="none"), None)
+    src = open_source(path)
+    buf = [(k, g) for k, g in src.frames() if k < 10]
+    whole_video = float(np.median(t.background_model(path, src, buf).background))
+    assert abs(whole_video - 3 * 39.5) < 8, whole_video  # the median of 0..79, not of the first 10 (13.5)
+    only_buffer = float(np.median(t.background_model(path, src, buf, whole=True).background))
+    assert abs(only_buffer - 3 * 4.5) < 4, only_buffer

@@ -1035,7 +1035,9 @@ class Tracker:
             B = bg.resolved()[0] if opt.target == "robot" else bg.median
             side_background: Callable[[str], np.ndarray] = lambda pol: bg.resolved(pol)[0]  # noqa: E731
         else:  # the rank statistic of frames spread over the whole video (the buffer when it is all of it)
-            sample = [g for _, g in buf] if whole or (opt.start == 0 and opt.end is None) else None
+            # a video longer than the buffer is sampled by seeking, also from its first frame: its
+            # leading frames alone (0.2 s at 1000 fps) would keep a slow target in the background
+            sample = [g for _, g in buf] if whole else None
             if sample is None:
                 sample = sample_frames(path, fps=opt.fps, known=dict(buf)) or [g for _, g in buf]
             B = median_background(sample)
