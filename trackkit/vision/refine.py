@@ -56,6 +56,15 @@ MIN_SUPPORT = 0.35
 PLANE_MIN_ASPECT = 0.5
 #: The plane is used only where it cuts the interior's spread (median absolute residual) to this fraction.
 PLANE_GAIN = 0.7
+#: The second alignment judges the outline against the body's local level: the interior (the
+#: silhouette eroded by this many px) smoothed by a Gaussian of this sigma (px), carried out to the edge.
+LOCAL_INSET_PX = 2
+LOCAL_SIGMA_PX = 1.0
+#: It is used in full where the interior's spread about the plane (robust sigma) is one noise level
+#: above this many noise levels, not at all below it (an evenly lit body: the plane is exact).
+LOCAL_FROM_SPREAD = 1.5
+#: Switch for that second alignment (off: the plane level alone, as before).
+LOCAL_LEVEL = True
 
 
 @dataclass(frozen=True)
@@ -144,6 +153,45 @@ def _plane(img: np.ndarray, sel: np.ndarray, row0: int):
     return field
 
 
+def local_level(img: np.ndarray, interior: np.ndarray) -> np.ndarray:
+    """The body's own level near every pixel of the window: ``img`` averaged over the interior
+    nearby (a Gaussian of :data:`LOCAL_SIGMA_PX`, normalised by the interior's weight), each
+    pixel outside the interior taking the value at its nearest interior pixel.
+
+    Shading, a specular stripe or light from one side give the body a level that changes
+    across it; each stretch of the outline is then judged against the shade just inside it,
+    so a dim side is not read as a partly covered one.
+
+    >>> img = np.zeros((10, 12), np.float32); img[:5] = 50.0; img[5:] = 90.0
+    >>> inside = np.zeros((10, 12), bool); inside[2:8, 3:9] = True
+    >>> lv = local_level(img, inside)
+    >>> round(float(lv[0, 6])), round(float(lv[9, 6])), float(lv[0, 0]) == float(lv[2, 3])
+    (50, 90, True)
+    """
+    m = interior.astype(np.float32)
+    num = cv2.GaussianBlur(img.astype(np.float32) * m, (0, 0), LOCAL_SIGMA_PX)
+    den = cv2.GaussianBlur(m, (0, 0), LOCAL_SIGMA_PX)
+    ys, xs = np.nonzero(interior)
+    smooth = num[ys, xs] / den[ys, xs]  # den > 0 on the interior itself
+    # every pixel labelled by its nearest interior pixel (the zero pixels of ~interior)
+    _, labels = cv2.distanceTransformWithLabels(
+        (~interior).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL
+    )
+    lut = np.zeros(int(labels.max()) + 1, np.float32)
+    lut[labels[ys, xs]] = smooth
+    return lut[labels]
+
+
+def _raster(polys_px: list[np.ndarray], shape: tuple[int, int]) -> np.ndarray:
+    """Anti-aliased coverage of one pose's polygons over a window of ``shape`` (float32)."""
+    from trackkit.vision.render import coverage
+
+    T = np.zeros(shape, np.float32)
+    cov, (cx0, cy0) = coverage([polys_px], shape)
+    T[cy0 : cy0 + cov.shape[0], cx0 : cx0 + cov.shape[1]] = cov
+    return T
+
+
 def _reduced(a: np.ndarray, f: int) -> np.ndarray:
     """``a`` averaged over f × f blocks (the last partial blocks dropped); ``a`` itself for f = 1."""
     if f == 1:
@@ -199,8 +247,6 @@ def fit_pose(
     >>> round(fit.x_px, 1), round(fit.y_px, 1), round(fit.angle_deg, 1)
     (40.3, 30.6, 10.0)
     """
-    from trackkit.vision.render import coverage
-
     H, W = img.shape[:2]
     posed = posed_px(polys_mm, px_per_mm, ref_xy, angle_deg)
     allp = np.vstack(posed)
@@ -211,25 +257,74 @@ def fit_pose(
     y1 = min(int(math.ceil(allp[:, 1].max())) + pad + 1, H)
     if x1 - x0 < 8 or y1 - y0 < 8:
         return None
-    h, w = y1 - y0, x1 - x0
     D, gain, noise = contrast_image(img, B, (x0, y0, x1, y1), "bright")  # I - g B
-    cov, (cx0, cy0) = coverage([[p - [x0, y0] for p in posed]], (h, w))
-    T = np.zeros((h, w), np.float32)
-    T[cy0 : cy0 + cov.shape[0], cx0 : cx0 + cov.shape[1]] = cov
+    split = None if split_row is None else split_row - y0
+    win = _Window(img[y0:y1, x0:x1], gain * B[y0:y1, x0:x1], D, noise, pad, split)
+    shape = (polys_mm, px_per_mm, body_px)
+    fit = _align(win, shape, (ref_xy[0] - x0, ref_xy[1] - y0, angle_deg), local=False)
+    if fit is not None and LOCAL_LEVEL:  # again, the body's level now taken where it is
+        fit = _align(win, shape, fit[:3], local=True) or fit
+    if fit is None:
+        return None
+    x, y, ang, cc, support = fit
+    shift = float(math.hypot(x + x0 - ref_xy[0], y + y0 - ref_xy[1]))
+    if not np.isfinite(shift) or shift > max_shift_px:
+        return None
+    return PoseFit(float(x + x0), float(y + y0), float(ang), float(cc), float(support), shift)
+
+
+@dataclass(frozen=True)
+class _Window:
+    """The frame around the body: the image, the background times the gain, their difference
+    ``D = I - g B``, the noise level, the margin (px) and the water line's row (or None)."""
+
+    img: np.ndarray
+    gB: np.ndarray
+    D: np.ndarray
+    noise: float
+    pad: int
+    split_row: float | None
+
+
+def _align(
+    win: _Window,
+    shape: tuple[tuple[np.ndarray, ...] | list[np.ndarray], float, float],
+    pose: tuple[float, float, float],
+    *,
+    local: bool,
+) -> tuple[float, float, float, float, float] | None:
+    """One ECC alignment of the silhouette to the window's coverage image from ``pose`` (window
+    px, degrees CCW): the pose, the ECC correlation and the edge support, or None.
+
+    The body's level ``L`` is the plane of :func:`_levels` (``local`` False: robust far from the
+    answer) or :func:`local_level` (``local`` True: each part of the outline judged against the
+    shade of the body just inside it, for a start near the answer)."""
+    polys_mm, px_per_mm, body_px = shape
+    h, w = win.D.shape
+    posed = posed_px(polys_mm, px_per_mm, pose[:2], pose[2])
+    T = _raster(posed, (h, w))
     inside = (T > 0.999).astype(np.uint8)
     interior = cv2.erode(inside, disc(3)) > 0
     if np.count_nonzero(interior) < 10:
         return None
-    img_w = img[y0:y1, x0:x1]
-    full = _levels(img_w, interior, None if split_row is None else split_row - y0) - gain * B[y0:y1, x0:x1]
+    level = _levels(win.img, interior, win.split_row)
+    if local:  # as far as the plane leaves the interior's shading unexplained (beyond the noise)
+        resid = (win.img - level)[interior]
+        spread = 1.4826 * float(np.median(np.abs(resid - np.median(resid)))) / win.noise
+        weight = min(max(spread - LOCAL_FROM_SPREAD, 0.0), 1.0)
+        deep = cv2.erode(inside, disc(2 * LOCAL_INSET_PX + 1)) > 0
+        if weight <= 0.0 or np.count_nonzero(deep) < 10:
+            return None
+        level = level + weight * (local_level(win.img, deep) - level)
+    full = level - win.gB
     afull = np.abs(full)
-    thr = max(MIN_CONTRAST_NOISE * noise, 0.25 * fast_median(afull[interior]))
+    thr = max(MIN_CONTRAST_NOISE * win.noise, 0.25 * fast_median(afull[interior]))
     mask = afull >= thr
     F = np.zeros((h, w), np.float32)
-    np.divide(D, full, out=F, where=mask)
+    np.divide(win.D, full, out=F, where=mask)
     np.clip(F, -0.5, 1.5, out=F)
     # foreground beyond the reach of the silhouette (a tether, a splash, a neighbour) is not the body
-    reach = cv2.distanceTransform((T <= 0).astype(np.uint8), cv2.DIST_L2, 3) < pad
+    reach = cv2.distanceTransform((T <= 0).astype(np.uint8), cv2.DIST_L2, 3) < win.pad
     clutter = cv2.dilate(((F > 0.5) & ~reach).astype(np.uint8), disc(5)) > 0
     mask &= ~clutter
     edge = (T > 0.02) & (T < 0.98)
@@ -268,10 +363,8 @@ def fit_pose(
             R, t = polished[:, :2].astype(float), polished[:, 2].astype(float)
         except cv2.error:  # keep the reduced-resolution fit
             pass
-    p = np.array([ref_xy[0] - x0, ref_xy[1] - y0])
-    q = R @ p + t
-    shift = float(math.hypot(q[0] - p[0], q[1] - p[1]))
-    if not np.isfinite(shift) or shift > max_shift_px:
+    q = R @ np.array(pose[:2]) + t
+    if not np.all(np.isfinite(q)):
         return None
     rot = math.degrees(math.atan2(R[1, 0], R[0, 0]))  # image y down: positive is clockwise on screen
-    return PoseFit(float(q[0] + x0), float(q[1] + y0), angle_deg - rot, float(cc), float(support), shift)
+    return float(q[0]), float(q[1]), pose[2] - rot, float(cc), float(support)
