@@ -51,7 +51,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from scipy.ndimage import binary_fill_holes
 
 from trackkit.errors import InputError
 from trackkit.vision.background import POLARITY_RANK, SHIFT_MIN_GREY, sort_exchange
@@ -435,6 +434,8 @@ class BackgroundModel:
         moved, swept = moved[box], swept[box]
         grown = cv2.dilate((moved | swept).astype(np.uint8), np.ones((5, 5), np.uint8))
         # with their holes (a core the target never left): the surroundings are outside
+        from scipy.ndimage import binary_fill_holes  # here: scipy.ndimage costs 0.2-0.4 s to import
+
         filled = binary_fill_holes(grown)
         core = filled & ~(moved | swept)  # the holes, and the dilation's rim around them
         grown = filled.astype(np.uint8)
