@@ -84,3 +84,16 @@ def test_frames_kept_by_the_caller_are_never_overwritten(clip: Path) -> None:
     for k, g in kept.items():
         want = ref[ref_k.index(k)]
         assert np.array_equal(g, want if k % 5 == 0 else want[10:20, 5:50]), k
+
+
+def test_a_new_prefetch_stops_an_earlier_one_nobody_took_over(clip: Path, tmp_path: Path) -> None:
+    """A command that ended on bad input left its decoder running: the next prefetch stops it
+    (one idle ring at most in a long-lived process), and a bad one stops it too."""
+    assert prefetch(clip, start=0, end=10)
+    ring, proc = next(iter(source._PREFETCHED.values()))
+    assert prefetch(clip, start=2, end=12)
+    assert len(source._PREFETCHED) == 1 and not proc.is_alive()
+    with pytest.raises(FileNotFoundError):
+        source.shared_memory.SharedMemory(name=ring.name)
+    assert not prefetch(tmp_path / "missing.mp4")
+    assert not source._PREFETCHED

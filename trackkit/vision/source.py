@@ -184,7 +184,9 @@ def prefetch(path: str | Path, *, start: int = 0, end: int | None = None) -> boo
     goes on (imports, set-up); the first :meth:`VideoSource.frames` over the same file
     and range takes it over. Anything that is not a readable video is left for that
     source to report: this returns False and starts nothing. A decoder nobody took over
-    is stopped when the process exits.
+    is stopped when the process exits, or by the next call: one prefetched decoder at a
+    time, so a long-lived process (a test session, a notebook) whose commands ended before
+    reading their video (bad input) never holds more than one idle ring.
 
     Examples
     --------
@@ -195,7 +197,10 @@ def prefetch(path: str | Path, *, start: int = 0, end: int | None = None) -> boo
         src = VideoSource(path, fps=1.0, start=start, end=end)  # the frame rate plays no part in decoding
         key = src._decoder_key()
     except (InputError, OSError):
+        _stop_prefetched()
         return False
+    for stale in [k for k in _PREFETCHED if k != key]:
+        _stop_decoder(*_PREFETCHED.pop(stale))
     if key not in _PREFETCHED:
         if not _PREFETCHED:
             atexit.register(_stop_prefetched)
