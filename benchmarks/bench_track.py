@@ -29,8 +29,12 @@ decode-only (a check on a loaded machine, where wall times follow the other
 processes' load), the CLI's peak memory, and
 the in-process track's reference-point error against the clip's ground truth.
 
+It ends with the same numbers as a markdown table (benchmarks/results/bench_track.md).
+``--compare TREE`` also runs the fresh CLI of another source tree (a checkout of main) in
+the same interleaved rounds: an A/B measured side by side under the same load.
+
 Run: ``python benchmarks/bench_track.py [--clips DIR] [--only clean_300,hard_1800] [--repeats R]
-[--json FILE]``.
+[--compare TREE] [--json FILE]``.
 """
 
 from __future__ import annotations
@@ -63,7 +67,7 @@ SIZE = (1280, 720)
 def make_clean(path: Path, frames: int) -> tuple[pd.DataFrame, float]:
     """The bundled side-view leap at 240 fps filling a 1280×720 frame: ``frames`` frames; (truth, px/mm)."""
     sys.path.insert(0, str(ROOT / "datasets"))
-    import make_videos
+    import make_videos  # type: ignore[import-not-found]  # datasets/, put on the path above
 
     tr = make_videos.side_trajectory()
     tr["t_s"] = tr["t_s"] * frames / 149.0  # the same path, slowed to fill ``frames`` frames at 240 fps
@@ -141,13 +145,17 @@ def in_process(path: Path, scale: float):
     return time.perf_counter() - start, res
 
 
-def fresh_cli(path: Path, scale: float) -> tuple[float, float, float]:
-    """(wall s, CPU s, peak RSS MB) of a fresh ``python -m trackkit track ... --json`` process."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+def fresh_cli(path: Path, scale: float, tree: Path = ROOT) -> tuple[float, float, float]:
+    """(wall s, CPU s, peak RSS MB) of a fresh ``python -m trackkit track ... --json`` process.
+
+    ``tree``: the source tree whose ``trackkit`` runs (this one, or another checkout for an A/B).
+    CPU s: the process's threads and its decoder child (``wait4``).
+    """
+    env = {**os.environ, "PYTHONPATH": str(tree)}
     cmd = [sys.executable, "-m", "trackkit", "track", str(path), "--view", "side"]
     cmd += ["--px-per-mm", f"{scale:.6g}", "--json"]
     start = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tree)
     _, status, ru = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -156,13 +164,17 @@ def fresh_cli(path: Path, scale: float) -> tuple[float, float, float]:
     return wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss / 1024.0
 
 
-def bench_clip(folder: Path, name: str, repeats: int) -> dict:
+def bench_clip(folder: Path, name: str, repeats: int, compare: Path | None = None) -> dict:
     video, gt, scale = clip(folder, name)
     n = int(cv2.VideoCapture(str(video)).get(cv2.CAP_PROP_FRAME_COUNT))
+    load = [os.getloadavg()[0]]
     decode_only(video)
     in_process(video, scale)
     fresh_cli(video, scale)
+    if compare is not None:
+        fresh_cli(video, scale, compare)
     dec, dec_cpu, trk, cli, cpu, rss = [], [], [], [], [], []
+    other: list[tuple[float, float, float]] = []
     res = None
     for _ in range(repeats):
         w, c = decode_only(video)
@@ -174,12 +186,24 @@ def bench_clip(folder: Path, name: str, repeats: int) -> dict:
         cli.append(w)
         cpu.append(c)
         rss.append(m)
+        if compare is not None:
+            other.append(fresh_cli(video, scale, compare))
+    load.append(os.getloadavg()[0])
+    assert res is not None, "repeats must be at least 1"
     d = res.trial.data
     k = d["frame"].to_numpy(int)
     gx, gy = gt["x_px"].to_numpy()[k], gt["y_px"].to_numpy()[k]
     err = np.hypot(d["x_px"].to_numpy() - gx, d["y_px"].to_numpy() - gy)
     ok = d["flag"].to_numpy() == "ok"
     med = {key: statistics.median(v) for key, v in (("decode", dec), ("track", trk), ("cli", cli))}
+    extra = {}
+    if other:
+        extra = {
+            "compare_cli_s": statistics.median(o[0] for o in other),
+            "compare_cli_cpu_s": statistics.median(o[1] for o in other),
+            "compare_peak_rss_mb": max(o[2] for o in other),
+        }
+        extra["ratio_compare_cli"] = med["decode"] / extra["compare_cli_s"]
     return {
         "clip": name,
         "frames": n,
@@ -191,11 +215,38 @@ def bench_clip(folder: Path, name: str, repeats: int) -> dict:
         "decode_cpu_s": statistics.median(dec_cpu),
         "cli_cpu_s": statistics.median(cpu),
         "cli_peak_rss_mb": max(rss),
-        "runs": {"decode_s": dec, "in_process_s": trk, "cli_s": cli},
+        "runs": {"decode_s": dec, "in_process_s": trk, "cli_s": cli, "compare_cli_s": [o[0] for o in other]},
+        "load_average": load,
+        **extra,
         "frames_ok": int(ok.sum()),
         "median_err_px": float(np.nanmedian(err[ok])) if ok.any() else float("nan"),
         "p95_err_px": float(np.nanpercentile(err[ok], 95)) if ok.any() else float("nan"),
     }
+
+
+def markdown_table(rows: list[dict], compare: Path | None = None) -> str:
+    """The issue's table: fresh CLI against decode-only per clip (and --compare's), CPU s and load."""
+    head = "| clip | frames | decode-only s (CPU s) | fresh CLI s (CPU s) | **ratio** | peak RSS MB |"
+    rule = "|---|---|---|---|---|---|"
+    if compare is not None:
+        head += f" {compare.name} CLI s (CPU s) | {compare.name} ratio |"
+        rule += "---|---|"
+    head += " in-process ratio | load average (start, end) |"
+    rule += "---|---|"
+    lines = [head, rule]
+    for r in rows:
+        line = (
+            f"| {r['clip']} | {r['frames']} | {r['decode_s']:.2f} ({r['decode_cpu_s']:.2f}) | "
+            f"{r['cli_s']:.2f} ({r['cli_cpu_s']:.2f}) | **{r['ratio_cli']:.2f}** | "
+            f"{r['cli_peak_rss_mb']:.0f} |"
+        )
+        if compare is not None:
+            cs, cc = r["compare_cli_s"], r["compare_cli_cpu_s"]
+            line += f" {cs:.2f} ({cc:.2f}) | {r['ratio_compare_cli']:.2f} |"
+        lo, hi = r["load_average"]
+        line += f" {r['ratio_in_process']:.2f} | {lo:.1f}, {hi:.1f} |"
+        lines.append(line)
+    return "\n".join(lines)
 
 
 def main() -> None:
@@ -204,7 +255,15 @@ def main() -> None:
     ap.add_argument("--only", default=",".join(CLIPS), help=f"Comma-separated subset of {', '.join(CLIPS)}.")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", type=Path, default=None, help="Also write the results to this JSON file.")
+    ap.add_argument(
+        "--compare",
+        type=Path,
+        default=None,
+        help="Another source tree (e.g. a checkout of main): its fresh CLI runs interleaved too (an A/B).",
+    )
     args = ap.parse_args()
+    if args.compare is not None and not (args.compare / "trackkit" / "__init__.py").is_file():
+        raise SystemExit(f"--compare: expected a source tree holding trackkit/, found {args.compare}")
     names = [s for s in args.only.split(",") if s]
     bad = sorted(set(names) - set(CLIPS))
     if bad:
@@ -215,9 +274,15 @@ def main() -> None:
         rows = []
         print(f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the start", flush=True)
         for name in names:
-            r = bench_clip(folder, name, args.repeats)
+            r = bench_clip(folder, name, args.repeats, args.compare)
             rows.append(r)
             f = r["frames"]
+            vs = ""
+            if "compare_cli_s" in r:
+                vs = (
+                    f"; --compare's fresh CLI {r['compare_cli_s']:6.2f} s ({r['ratio_compare_cli']:.2f}x, "
+                    f"CPU s {r['compare_cli_cpu_s']:.2f}, peak {r['compare_peak_rss_mb']:.0f} MB)"
+                )
             print(
                 f"{name:10s} {f:5d} frames: "
                 f"decode-only {r['decode_s']:6.2f} s ({f / r['decode_s']:5.0f} fps), "
@@ -226,13 +291,14 @@ def main() -> None:
                 f"CPU s: {r['cli_cpu_s']:.2f} vs decode-only {r['decode_cpu_s']:.2f}, "
                 f"peak {r['cli_peak_rss_mb']:.0f} MB); "
                 f"ok {r['frames_ok']}/{f}, "
-                f"error median {r['median_err_px']:.2f} px, p95 {r['p95_err_px']:.2f} px",
+                f"error median {r['median_err_px']:.2f} px, p95 {r['p95_err_px']:.2f} px{vs}",
                 flush=True,
             )
     print(
         f"load average {os.getloadavg()[0]:.1f} at the end; medians of {args.repeats} interleaved runs; "
-        "ratio = decode-only time / tracking time (target >= 0.80)"
+        "ratio = decode-only time / tracking time (target >= 0.80)\n"
     )
+    print(markdown_table(rows, args.compare))
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
 
