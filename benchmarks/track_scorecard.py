@@ -110,15 +110,20 @@ def _choices(key: str, values: tuple) -> list[tuple[str, object]]:
     return [(str(v), lambda d, k=key, v=v: d[k] == v) for v in values]
 
 
+#: The bins both robot renderers share: the motion, the framing and the target's contrast.
+COMMON_BINS: dict[str, list[tuple[str, object]]] = {
+    "view": _choices("view", VIEWS),
+    "motion": _choices("motion", ("swim", "pitch_up", "leap", "turn")),
+    "travel_bl": _ranges("travel_bl", [0.0, 0.5, 1.0, 2.0, 99.0]),
+    "px_per_mm": _ranges("px_per_mm", [0.0, 1.0, 1.5, 2.2, 3.01]),
+    "fps": _ranges("fps", [60, 120, 250, 500, 1001]),
+    "contrast_gl": _ranges("contrast_gl", [8, 15, 25, 40, 60.01]),
+    "polarity": _choices("polarity", ("dark", "bright")),
+}
+
 BINS.update(
     {
-        "view": _choices("view", VIEWS),
-        "motion": _choices("motion", ("swim", "pitch_up", "leap", "turn")),
-        "travel_bl": _ranges("travel_bl", [0.0, 0.5, 1.0, 2.0, 99.0]),
-        "px_per_mm": _ranges("px_per_mm", [0.0, 1.0, 1.5, 2.2, 3.01]),
-        "fps": _ranges("fps", [60, 120, 250, 500, 1001]),
-        "contrast_gl": _ranges("contrast_gl", [8, 15, 25, 40, 60.01]),
-        "polarity": _choices("polarity", ("dark", "bright")),
+        **COMMON_BINS,
         "background": _choices("background", ("plain", "static", "flow")),
         "patches": _onoff("patches"),
         "split_gl": _onoff("split_gl"),
@@ -183,13 +188,7 @@ BLOB_BINS: dict[str, list[tuple[str, object]]] = {
 
 #: Shaded-renderer nuisance -> bins (``--renderer shaded``).
 SHADED_BINS: dict[str, list[tuple[str, object]]] = {
-    "view": _choices("view", VIEWS),
-    "motion": _choices("motion", ("swim", "pitch_up", "leap", "turn")),
-    "travel_bl": _ranges("travel_bl", [0.0, 0.5, 1.0, 2.0, 99.0]),
-    "px_per_mm": _ranges("px_per_mm", [0.0, 1.0, 1.5, 2.2, 3.01]),
-    "fps": _ranges("fps", [60, 120, 250, 500, 1001]),
-    "contrast_gl": _ranges("contrast_gl", [8, 15, 25, 40, 60.01]),
-    "polarity": _choices("polarity", ("dark", "bright")),
+    **COMMON_BINS,
     "texture_gl": _onoff("texture_gl"),
     "specular": _onoff("specular"),
     "underside": _onoff("underside"),
